@@ -1,0 +1,26 @@
+"""The compiled switch from a controller's ``kind`` to its step function.
+
+Registering a new torque controller is one branch here; the time loop in
+:mod:`qualify.sim.kernel` calls only :func:`torque_controller_step`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from qualify.control.open_loop import OPEN_LOOP_KIND, open_loop_step
+
+
+@njit(cache=True)
+def torque_controller_step(
+    kind: int,
+    params: np.ndarray,
+    state: np.ndarray,
+    measurement: np.ndarray,
+    diagnostics: np.ndarray,
+) -> float:
+    """Run one sample of the controller of the given kind; returns u [V] (NaN if unknown)."""
+    if kind == OPEN_LOOP_KIND:
+        return open_loop_step(params, state, measurement, diagnostics)
+    return np.nan

@@ -1,0 +1,54 @@
+"""What a torque controller of the loading motor sees, and how one plugs in.
+
+A torque controller is a sampled-data system run at the control rate with a
+zero-order hold on its output ``u`` [V] (the amplifier input). At each sample
+it sees only what a real controller sees, the measurement vector below, and
+never the plant's internals (friction state, true shaft twist, ...).
+
+To add a controller: subclass :class:`TorqueController` with its validated
+gains, give it a ``kind`` number, write a compiled step function
+``step(params, state, measurement, diagnostics) -> u`` and register it in
+:mod:`qualify.control.dispatch`. The plant and the time loop stay untouched.
+"""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict
+
+# --- the measurement vector ---------------------------------------------------
+M_TIME = 0  # sample time [s]
+M_TORQUE = 1  # torque sensor reading [Nm] (noisy, quantised as configured)
+M_THETA_M = 2  # loading-motor encoder angle [rad]
+M_OMEGA_M = 3  # loading-motor speed [rad/s]
+M_THETA_A = 4  # actuator-side encoder angle [rad]
+M_OMEGA_A = 5  # actuator-side speed [rad/s]
+M_I_Q = 6  # drive's q-axis current measurement [A]
+M_TORQUE_REF = 7  # torque reference T_r [Nm]
+M_TORQUE_REF_RATE = 8  # dT_r/dt [Nm/s]
+M_TORQUE_REF_ACCEL = 9  # d2T_r/dt2 [Nm/s^2]
+N_MEASUREMENTS = 10
+
+
+class TorqueController(BaseModel):
+    """Base of the loading motor's torque controllers (validated gains, SI units).
+
+    Subclasses define ``kind`` (the number the compiled dispatcher switches on),
+    ``diagnostics`` (names with units of the internals recorded every sample),
+    :meth:`parameters` and :meth:`initial_state`.
+    """
+
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    kind: ClassVar[int]
+    diagnostics: ClassVar[tuple[str, ...]] = ()
+
+    def parameters(self, control_period_s: float) -> np.ndarray:
+        """The flat float64 parameter vector its step function reads."""
+        raise NotImplementedError
+
+    def initial_state(self) -> np.ndarray:
+        """The controller's internal state at t = 0 (float64, may be empty)."""
+        return np.zeros(0)

@@ -1,0 +1,82 @@
+"""The PMSM loading motor and its drive, in the power-invariant d-q frame.
+
+    L_q di_q/dt = u_q - R i_q - P w L_d i_d - k_b w
+    L_d di_d/dt = u_d - R i_d + P w L_q i_q
+    T_e         = k_t i_q + P (L_d - L_q) i_d i_q
+
+(seed Eq. 1 with its stray "=" removed, and with k_t = k_b = P psi_m for the
+power-invariant transform, which is what the seed's equal k_t and k_b mean.)
+The drive holds i_d at 0 with an analog PI. On the q axis it is either a
+voltage amplifier, u_q = k_u u (the seed), or, with the current loop enabled,
+an analog PI on i_q following the command k_ci u.
+"""
+
+from __future__ import annotations
+
+from numba import njit
+
+
+@njit(cache=True)
+def clamp(x: float, limit: float) -> float:
+    """x limited to [-limit, limit]."""
+    if x > limit:
+        return limit
+    if x < -limit:
+        return -limit
+    return x
+
+
+@njit(cache=True)
+def amplifier_voltage(
+    u: float, w_m: float, k_u: float, R: float, k_b: float, I_max: float, V_max: float
+) -> float:
+    """q-axis voltage [V] of the voltage-mode amplifier for input u [V], set at each sample.
+
+    The current limit is a back-emf-compensated voltage window: the voltage is
+    kept within k_b w +- R I_max, so the settled current never exceeds I_max
+    (the current may overshoot by its L/R transient). Then the supply clamps.
+    """
+    v = k_u * u
+    back_emf = k_b * w_m
+    v_hi = back_emf + R * I_max
+    v_lo = back_emf - R * I_max
+    if v > v_hi:
+        v = v_hi
+    elif v < v_lo:
+        v = v_lo
+    return clamp(v, V_max)
+
+
+@njit(cache=True)
+def pi_with_clamp(error: float, integral: float, kp: float, ki: float, limit: float):
+    """Output of an analog PI clamped to +-limit, and d(integral)/dt (0 while winding up)."""
+    raw = kp * error + ki * integral
+    out = clamp(raw, limit)
+    if out != raw and raw * error > 0.0:
+        return out, 0.0
+    return out, error
+
+
+@njit(cache=True)
+def current_derivatives(
+    u_q: float,
+    u_d: float,
+    i_q: float,
+    i_d: float,
+    w_m: float,
+    R: float,
+    L_d: float,
+    L_q: float,
+    k_b: float,
+    P: float,
+) -> tuple[float, float]:
+    """di_q/dt and di_d/dt [A/s] of the d-q stator equations."""
+    di_q = (u_q - R * i_q - P * w_m * L_d * i_d - k_b * w_m) / L_q
+    di_d = (u_d - R * i_d + P * w_m * L_q * i_q) / L_d
+    return di_q, di_d
+
+
+@njit(cache=True)
+def electromagnetic_torque(i_q: float, i_d: float, k_t: float, P: float, L_d: float, L_q: float):
+    """T_e [Nm]: magnet torque plus reluctance torque (zero when L_d = L_q)."""
+    return k_t * i_q + P * (L_d - L_q) * i_d * i_q

@@ -1,0 +1,250 @@
+"""Parameters of the simulated load-simulator rig, in SI units.
+
+The defaults are the seed's case-study rig (section 3.1.2 of the seed chapter,
+as corrected in ``docs/model.md``). Every parameter can be overridden; names
+carry their unit. Values the seed does not give (limits, pole pairs, the whole
+actuator under test) are assumptions, documented field by field and in
+``docs/model.md``.
+
+These models are the user-facing, validated description. The compiled
+simulation kernel reads the flat :class:`~qualify.rig.plant.PlantConstants`
+built from them by :func:`~qualify.rig.plant.plant_constants`.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Annotated, Any
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from qualify.errors import ParameterError
+
+Positive = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
+NonNegative = Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
+
+
+class _Params(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True, validate_default=True)
+
+
+class CurrentLoop(_Params):
+    """Optional inner PI loop on the loading motor's q-axis current.
+
+    With it enabled the amplifier input ``u`` (V) is a current command
+    ``i_q* = gain_A_per_V * u`` (clamped to the current limit) and an analog PI
+    drives the q-axis voltage. The PI zero cancels the electrical pole, so the
+    closed current loop is first order with the given bandwidth.
+    """
+
+    enabled: bool = Field(False, description="Use the current loop instead of voltage mode.")
+    bandwidth_Hz: Positive = Field(1000.0, description="Closed current-loop bandwidth [Hz].")
+    gain_A_per_V: Positive | None = Field(
+        None,
+        description=(
+            "Current command per volt of amplifier input [A/V]; default k_u/R, the "
+            "voltage mode's stall-current gain, so both modes have the same static gain."
+        ),
+    )
+
+
+class LoadingMotor(_Params):
+    """PMSM loading motor with its drive, in the power-invariant d-q frame (k_t = k_b)."""
+
+    resistance_ohm: Positive = Field(7.5, description="Stator resistance R [ohm] (seed).")
+    inductance_d_H: Positive = Field(1e-3, description="d-axis inductance L_d [H] (seed L).")
+    inductance_q_H: Positive = Field(1e-3, description="q-axis inductance L_q [H] (seed L).")
+    torque_constant_Nm_per_A: Positive = Field(5.7325, description="k_t [Nm/A] (seed).")
+    back_emf_constant_V_s_per_rad: Positive = Field(5.7325, description="k_b [V s/rad] (seed).")
+    pole_pairs: Annotated[int, Field(ge=1, le=64)] = Field(
+        4, description="Pole pairs P; only the d-q cross-coupling uses it (assumed)."
+    )
+    inertia_kg_m2: Positive = Field(0.04, description="Rotor and coupling inertia J [kg m^2].")
+    viscous_damping_Nm_s_per_rad: NonNegative = Field(0.244, description="B [Nm s/rad] (seed).")
+    amplifier_gain_V_per_V: Positive = Field(
+        10.0, description="k_u: q-axis volts per volt of controller output u (seed)."
+    )
+    voltage_limit_V: Positive = Field(
+        300.0, description="Per-axis voltage limit of the drive [V] (assumed, ~220 VAC bus)."
+    )
+    current_limit_A: Positive = Field(
+        30.0, description="Drive current limit [A] (assumed; 172 Nm peak torque)."
+    )
+    d_axis_bandwidth_Hz: Positive = Field(
+        1000.0, description="Bandwidth of the analog PI holding i_d at 0 [Hz] (assumed)."
+    )
+    current_loop: CurrentLoop = Field(default_factory=CurrentLoop)
+
+
+class Shaft(_Params):
+    """The shaft and torque sensor joining loading motor and actuator (seed Eq. 2)."""
+
+    stiffness_Nm_per_rad: NonNegative = Field(
+        950.0,
+        description="Total stiffness K_s of sensor and shaft [Nm/rad] (seed); 0 decouples.",
+    )
+
+
+class Sensors(_Params):
+    """What the rig's controller measures, with optional imperfections (seeded)."""
+
+    torque_noise_std_Nm: NonNegative = Field(0.0, description="White noise on T_L [Nm].")
+    torque_resolution_Nm: NonNegative = Field(0.0, description="Torque quantum [Nm]; 0 ideal.")
+    motor_encoder_counts_per_rev: NonNegative = Field(
+        0.0, description="Loading-motor encoder resolution [counts/rev]; 0 ideal."
+    )
+    actuator_encoder_counts_per_rev: NonNegative = Field(
+        0.0, description="Actuator-side encoder resolution [counts/rev]; 0 ideal."
+    )
+
+
+class LuGreFriction(_Params):
+    """LuGre friction on the loading motor (Canudas de Wit et al. 1995; seed Eq. 8)."""
+
+    enabled: bool = Field(True, description="Switch friction on or off.")
+    coulomb_Nm: Positive = Field(2.7, description="Coulomb friction F_c [Nm] (seed).")
+    static_Nm: Positive = Field(3.0, description="Static friction F_s [Nm] (seed).")
+    stribeck_velocity_rad_s: Positive = Field(0.001, description="v_s [rad/s] (seed 'alpha').")
+    sigma0_Nm_per_rad: Positive = Field(260.0, description="Bristle stiffness [Nm/rad] (seed).")
+    sigma1_Nm_s_per_rad: NonNegative = Field(2.5, description="Bristle damping [Nm s/rad].")
+    sigma2_Nm_s_per_rad: NonNegative = Field(
+        0.022, description="Viscous friction [Nm s/rad] (seed prints it as a second sigma0)."
+    )
+
+    @model_validator(mode="after")
+    def _static_at_least_coulomb(self) -> LuGreFriction:
+        if self.static_Nm < self.coulomb_Nm:
+            raise ValueError(
+                f"static_Nm ({self.static_Nm}) must be >= coulomb_Nm ({self.coulomb_Nm})"
+            )
+        return self
+
+
+class BldcMotor(_Params):
+    """The actuator's BLDC motor as its equivalent DC machine (assumed values)."""
+
+    resistance_ohm: Positive = Field(0.3, description="Line-to-line resistance R_a [ohm].")
+    inductance_H: Positive = Field(1.5e-4, description="Line-to-line inductance L_a [H].")
+    torque_constant_Nm_per_A: Positive = Field(0.075, description="k_t,a [Nm/A].")
+    back_emf_constant_V_s_per_rad: Positive = Field(0.075, description="k_b,a [V s/rad].")
+    rotor_inertia_kg_m2: Positive = Field(1e-5, description="Rotor inertia [kg m^2].")
+
+
+class Servo(_Params):
+    """The actuator's digital position autopilot: a P-PI cascade with an inner current loop.
+
+    Position P (optional I) gives a rate command, clamped by the rate limit; a
+    velocity PI gives a current command, clamped by the current limit; a
+    current PI gives the motor voltage, clamped by the supply. Each integrator
+    stops while its output is clamped (conditional-integration anti-windup).
+    The defaults give the small-signal response in :data:`ACTUATOR_DATASHEET`.
+    """
+
+    sample_rate_Hz: Positive = Field(
+        10_000.0, description="Rate of the servo [Hz]; must divide the control rate."
+    )
+    position_kp_1_per_s: Positive = Field(81.7, description="Rate command per rad of error.")
+    position_ki_1_per_s2: NonNegative = Field(0.0, description="Position integral gain.")
+    rate_limit_rad_s: Positive = Field(5.236, description="Output rate limit [rad/s] (300 deg/s).")
+    velocity_kp_A_s_per_rad: Positive = Field(3.92, description="Current per rad/s of error.")
+    velocity_ki_A_per_rad: NonNegative = Field(222.0, description="Velocity integral gain.")
+    current_kp_V_per_A: Positive = Field(0.471, description="Volts per ampere of current error.")
+    current_ki_V_per_A_s: NonNegative = Field(942.0, description="Current integral gain.")
+
+
+class ActuatorUnderTest(_Params):
+    """A fin electromechanical actuator: BLDC motor, gearbox, output shaft and servo.
+
+    The seed gives no values; these are a plausible tactical-missile fin EMA
+    (150 Nm stall torque at the output, 300 deg/s rate, 60 V supply), see
+    ``docs/model.md`` for the reasoning.
+    """
+
+    motor: BldcMotor = Field(default_factory=BldcMotor)
+    gear_ratio: Positive = Field(100.0, description="Motor turns per output turn N.")
+    output_inertia_kg_m2: Positive = Field(
+        0.004, description="Output shaft, linkage and fin inertia [kg m^2]."
+    )
+    output_damping_Nm_s_per_rad: NonNegative = Field(
+        0.5, description="Gear and bearing viscous losses at the output [Nm s/rad]."
+    )
+    supply_voltage_V: Positive = Field(60.0, description="Supply voltage [V].")
+    current_limit_A: Positive = Field(20.0, description="Motor current limit [A].")
+    servo: Servo = Field(default_factory=Servo)
+
+    @property
+    def stall_torque_Nm(self) -> float:
+        """Output torque at the current limit [Nm]."""
+        return self.gear_ratio * self.motor.torque_constant_Nm_per_A * self.current_limit_A
+
+    @property
+    def output_inertia_total_kg_m2(self) -> float:
+        """Rotor inertia reflected through the gear plus the output inertia [kg m^2]."""
+        return self.motor.rotor_inertia_kg_m2 * self.gear_ratio**2 + self.output_inertia_kg_m2
+
+    @property
+    def no_load_rate_rad_s(self) -> float:
+        """Output speed at which the back-emf equals the supply [rad/s]."""
+        return self.supply_voltage_V / (self.motor.back_emf_constant_V_s_per_rad * self.gear_ratio)
+
+
+class Rig(_Params):
+    """The whole simulated rig: loading motor, shaft and sensors, friction, actuator."""
+
+    loading_motor: LoadingMotor = Field(default_factory=LoadingMotor)
+    shaft: Shaft = Field(default_factory=Shaft)
+    sensors: Sensors = Field(default_factory=Sensors)
+    friction: LuGreFriction = Field(default_factory=LuGreFriction)
+    actuator: ActuatorUnderTest = Field(default_factory=ActuatorUnderTest)
+
+    def with_overrides(self, overrides: dict[str, Any]) -> Rig:
+        """A copy with dotted-path overrides applied, e.g. ``{"friction.enabled": False}``."""
+        data = self.model_dump()
+        for path, value in overrides.items():
+            node = data
+            *parents, leaf = path.split(".")
+            for key in parents:
+                if not isinstance(node.get(key), dict):
+                    raise ParameterError(f"rig override {path!r}: no parameter group {key!r}")
+                node = node[key]
+            if leaf not in node:
+                raise ParameterError(f"rig override {path!r}: no parameter {leaf!r}")
+            node[leaf] = value
+        return build_rig(data)
+
+
+def build_rig(data: dict[str, Any], source: str = "rig") -> Rig:
+    """Validate a nested dict of rig parameters, raising :class:`ParameterError` on bad input."""
+    try:
+        return Rig.model_validate(data)
+    except ValidationError as exc:
+        raise ParameterError(format_validation_error(exc, source)) from None
+
+
+def format_validation_error(exc: ValidationError, source: str) -> str:
+    """One line per problem: ``source: dotted.path: message (got value)``."""
+    lines = []
+    for err in exc.errors():
+        path = ".".join(str(part) for part in err["loc"]) or "(top level)"
+        got = f" (got {err['input']!r})" if "input" in err and err["type"] != "missing" else ""
+        lines.append(f"{source}: {path}: {err['msg']}{got}")
+    return "\n".join(lines)
+
+
+class ActuatorDatasheet(BaseModel):
+    """What the default actuator under test claims, checked by the test suite.
+
+    The small-signal figures come from the discrete-time linear analysis of the
+    servo with the default gains (``docs/model.md``, "The actuator under test").
+    """
+
+    model_config = ConfigDict(frozen=True)
+
+    bandwidth_Hz: float = 24.17
+    step_overshoot_pct: float = 3.72
+    static_error_rad: float = math.radians(0.01)
+    stall_torque_Nm: float = 150.0
+    rate_limit_rad_s: float = 5.236
+
+
+ACTUATOR_DATASHEET = ActuatorDatasheet()

@@ -1,0 +1,245 @@
+"""The compiled time loop: sample, control, hold, integrate.
+
+At each control instant t_k = k T the loop
+
+1. forms the measurement vector from the plant state (sensor noise and
+   quantisation applied) and runs the torque controller, whose output u is
+   held until t_{k+1} (zero-order hold);
+2. turns u into the drive's held input (amplifier voltage, or current command);
+3. runs the actuator's servo at its own rate (an integer divisor of 1/T);
+4. records the signal row for t_k (state at t_k, inputs applied from t_k);
+5. integrates the plant over [t_k, t_{k+1}] with classical RK4 in ``n_sub``
+   equal substeps, the held inputs constant; the prescribed actuator motion
+   is sampled at every RK4 stage time (half substeps);
+6. stops with a status code if the state is no longer finite or beyond
+   physical bounds.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from qualify.control.dispatch import torque_controller_step
+from qualify.control.interface import (
+    M_I_Q,
+    M_OMEGA_A,
+    M_OMEGA_M,
+    M_THETA_A,
+    M_THETA_M,
+    M_TIME,
+    M_TORQUE,
+    M_TORQUE_REF,
+    M_TORQUE_REF_ACCEL,
+    M_TORQUE_REF_RATE,
+    N_MEASUREMENTS,
+)
+from qualify.control.servo import N_SERVO_STATES, ServoConstants, servo_step
+from qualify.rig.loading_motor import amplifier_voltage, clamp
+from qualify.rig.plant import (
+    ACTUATOR_COUPLED,
+    ACTUATOR_PRESCRIBED,
+    N_STATES,
+    X_IA,
+    X_ID,
+    X_IQ,
+    X_THA,
+    X_THM,
+    X_WA,
+    X_WM,
+    X_Z,
+    PlantConstants,
+    derivatives,
+    drive_voltages,
+    friction_torque,
+)
+from qualify.sim.signals import (
+    S_BRISTLE,
+    S_FRICTION,
+    S_I_A,
+    S_I_D,
+    S_I_Q,
+    S_OMEGA_A,
+    S_OMEGA_M,
+    S_THETA_A,
+    S_THETA_CMD,
+    S_THETA_M,
+    S_TIME,
+    S_TORQUE_LOAD,
+    S_TORQUE_MEAS,
+    S_TORQUE_REF,
+    S_U,
+    S_V_A,
+    S_V_D,
+    S_V_Q,
+)
+
+STATUS_OK = 0
+STATUS_NOT_FINITE = 1  # a state became NaN or infinite
+STATUS_OUT_OF_BOUNDS = 2  # a speed or current beyond what any rig could reach
+STATUS_BAD_CONTROL = 3  # the torque controller returned NaN or infinity
+
+MAX_SPEED_RAD_S = 1.0e4
+MAX_CURRENT_A = 1.0e4
+_BOUNDED_STATES = ((X_WM, MAX_SPEED_RAD_S), (X_WA, MAX_SPEED_RAD_S))
+_BOUNDED_STATES += ((X_IQ, MAX_CURRENT_A), (X_ID, MAX_CURRENT_A), (X_IA, MAX_CURRENT_A))
+
+
+@njit(cache=True)
+def quantize(value: float, quantum: float) -> float:
+    """value rounded to the nearest multiple of quantum (unchanged for quantum 0)."""
+    if quantum > 0.0:
+        return quantum * math.floor(value / quantum + 0.5)
+    return value
+
+
+@njit(cache=True)
+def _rk4_substep(
+    x, h, q_input, v_a, mode, th0, w0, th1, w1, th2, w2, p, k1, k2, k3, k4, xs
+) -> None:
+    n = x.shape[0]
+    derivatives(x, q_input, v_a, mode, th0, w0, p, k1)
+    for i in range(n):
+        xs[i] = x[i] + 0.5 * h * k1[i]
+    derivatives(xs, q_input, v_a, mode, th1, w1, p, k2)
+    for i in range(n):
+        xs[i] = x[i] + 0.5 * h * k2[i]
+    derivatives(xs, q_input, v_a, mode, th1, w1, p, k3)
+    for i in range(n):
+        xs[i] = x[i] + h * k3[i]
+    derivatives(xs, q_input, v_a, mode, th2, w2, p, k4)
+    for i in range(n):
+        x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+
+
+@njit(cache=True)
+def run_kernel(
+    p: PlantConstants,
+    s: ServoConstants,
+    controller_kind: int,
+    controller_params: np.ndarray,
+    controller_state: np.ndarray,
+    mode: int,
+    dt: float,
+    n_sub: int,
+    servo_every: int,
+    theta_cmd: np.ndarray,
+    torque_ref: np.ndarray,
+    prescribed: np.ndarray,
+    torque_noise: np.ndarray,
+    x: np.ndarray,
+    out: np.ndarray,
+    diagnostics: np.ndarray,
+) -> tuple[int, int, int]:
+    """Simulate ``out.shape[0]`` control periods; returns (status, step reached, state index).
+
+    ``x`` holds the initial state and is advanced in place. ``theta_cmd`` [rad]
+    and ``torque_ref`` (T_r, dT_r/dt, d2T_r/dt2) are on the control grid;
+    ``prescribed`` holds (angle, speed) at every half substep in prescribed
+    mode; ``torque_noise`` [Nm] is one sample per step or empty.
+    """
+    n_steps = out.shape[0]
+    h = dt / n_sub
+    meas = np.zeros(N_MEASUREMENTS)
+    servo_state = np.zeros(N_SERVO_STATES)
+    k1 = np.empty(N_STATES)
+    k2 = np.empty(N_STATES)
+    k3 = np.empty(N_STATES)
+    k4 = np.empty(N_STATES)
+    xs = np.empty(N_STATES)
+    two_pi = 2.0 * math.pi
+    motor_quantum = two_pi / p.motor_counts if p.motor_counts > 0.0 else 0.0
+    actuator_quantum = two_pi / p.actuator_counts if p.actuator_counts > 0.0 else 0.0
+    noisy = torque_noise.shape[0] > 0
+    v_a = 0.0
+    th0 = w0 = th1 = w1 = th2 = w2 = 0.0
+
+    for k in range(n_steps):
+        # 1. measure and control
+        if mode == ACTUATOR_COUPLED:
+            th_a = x[X_THA]
+            w_a = x[X_WA]
+            th_cmd = theta_cmd[k]
+        elif mode == ACTUATOR_PRESCRIBED:
+            th_a = prescribed[2 * k * n_sub, 0]
+            w_a = prescribed[2 * k * n_sub, 1]
+            th_cmd = th_a
+        else:
+            th_a = 0.0
+            w_a = 0.0
+            th_cmd = 0.0
+        torque_true = p.K_s * (x[X_THM] - th_a)
+        torque_meas = torque_true + torque_noise[k] if noisy else torque_true
+        torque_meas = quantize(torque_meas, p.torque_resolution)
+        th_a_meas = quantize(th_a, actuator_quantum)
+        meas[M_TIME] = k * dt
+        meas[M_TORQUE] = torque_meas
+        meas[M_THETA_M] = quantize(x[X_THM], motor_quantum)
+        meas[M_OMEGA_M] = x[X_WM]
+        meas[M_THETA_A] = th_a_meas
+        meas[M_OMEGA_A] = w_a
+        meas[M_I_Q] = x[X_IQ]
+        meas[M_TORQUE_REF] = torque_ref[k, 0]
+        meas[M_TORQUE_REF_RATE] = torque_ref[k, 1]
+        meas[M_TORQUE_REF_ACCEL] = torque_ref[k, 2]
+        u = torque_controller_step(
+            controller_kind, controller_params, controller_state, meas, diagnostics[k]
+        )
+        if not math.isfinite(u):
+            return STATUS_BAD_CONTROL, k, -1
+
+        # 2. drive input, held over the period
+        if p.current_loop:
+            q_input = clamp(p.k_ci * u, p.I_max)
+        else:
+            q_input = amplifier_voltage(u, x[X_WM], p.k_u, p.R, p.k_b, p.I_max, p.V_max)
+
+        # 3. actuator servo
+        if mode == ACTUATOR_COUPLED and k % servo_every == 0:
+            v_a = servo_step(s, servo_state, th_cmd, th_a_meas, w_a, x[X_IA])
+
+        # 4. record
+        u_q, u_d, _, _ = drive_voltages(x, q_input, p)
+        _, T_f = friction_torque(x, p)
+        row = out[k]
+        row[S_TIME] = k * dt
+        row[S_THETA_CMD] = th_cmd
+        row[S_THETA_A] = th_a
+        row[S_OMEGA_A] = w_a
+        row[S_THETA_M] = x[X_THM]
+        row[S_OMEGA_M] = x[X_WM]
+        row[S_TORQUE_REF] = torque_ref[k, 0]
+        row[S_TORQUE_LOAD] = torque_true
+        row[S_TORQUE_MEAS] = torque_meas
+        row[S_FRICTION] = T_f
+        row[S_BRISTLE] = x[X_Z]
+        row[S_U] = u
+        row[S_V_Q] = u_q
+        row[S_V_D] = u_d
+        row[S_I_Q] = x[X_IQ]
+        row[S_I_D] = x[X_ID]
+        row[S_I_A] = x[X_IA] if mode == ACTUATOR_COUPLED else 0.0
+        row[S_V_A] = v_a
+
+        # 5. integrate over the control period
+        for j in range(n_sub):
+            if mode == ACTUATOR_PRESCRIBED:
+                base = 2 * (k * n_sub + j)
+                th0 = prescribed[base, 0]
+                w0 = prescribed[base, 1]
+                th1 = prescribed[base + 1, 0]
+                w1 = prescribed[base + 1, 1]
+                th2 = prescribed[base + 2, 0]
+                w2 = prescribed[base + 2, 1]
+            _rk4_substep(x, h, q_input, v_a, mode, th0, w0, th1, w1, th2, w2, p, k1, k2, k3, k4, xs)
+
+        # 6. health check
+        for i in range(N_STATES):
+            if not math.isfinite(x[i]):
+                return STATUS_NOT_FINITE, k, i
+        for i, bound in _BOUNDED_STATES:
+            if abs(x[i]) > bound:
+                return STATUS_OUT_OF_BOUNDS, k, i
+    return STATUS_OK, n_steps, -1

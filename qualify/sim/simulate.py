@@ -1,0 +1,294 @@
+"""Run one simulation: validated inputs in, a signal table and an energy balance out.
+
+This is the object-shaped side of the time loop: it checks the scenario,
+chooses the integration step, samples the inputs onto the grids the compiled
+kernel wants, runs it and turns its arrays into a named table.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+
+from qualify.control.interface import TorqueController
+from qualify.control.servo import servo_constants
+from qualify.errors import ParameterError, SimulationDiverged
+from qualify.rig.params import Rig
+from qualify.rig.plant import (
+    ACTUATOR_COUPLED,
+    ACTUATOR_MODES,
+    ACTUATOR_PRESCRIBED,
+    N_STATES,
+    STATE_NAMES,
+    X_E_FRIC,
+    X_E_IN,
+    X_E_RES,
+    X_E_VISC,
+    X_THM,
+    PlantConstants,
+    derivatives,
+    plant_constants,
+    stored_energy,
+)
+from qualify.sim.kernel import STATUS_BAD_CONTROL, STATUS_OK, STATUS_OUT_OF_BOUNDS, run_kernel
+from qualify.sim.signals import N_SIGNALS, SIGNAL_NAMES
+
+# RK4 substep rule: h * (spectral radius of the linearised plant) <= this.
+# RK4's stability limit on the negative real axis is 2.785; 1.0 keeps the
+# fastest (electrical) mode accurate to about 0.3 % per step.
+RK4_STEP_RADIUS = 1.0
+RK4_STABILITY_RADIUS = 2.785
+
+AngleSignal = Callable[[np.ndarray], np.ndarray]
+PrescribedMotion = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
+TorqueReference = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray]]
+
+
+@dataclass(frozen=True)
+class SimOptions:
+    """How to integrate: control rate, RK4 substeps per control period, noise seed."""
+
+    control_rate_Hz: float = 10_000.0
+    substeps: int | None = None  # None: chosen from the plant's fastest mode
+    seed: int = 0
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """What drives one run (all SI).
+
+    ``actuator`` is ``coupled`` (the actuator under test follows ``theta_cmd``
+    with its servo), ``locked`` (theta_a = 0) or ``prescribed`` (theta_a and
+    its rate given exactly by ``theta_a``). ``torque_ref`` gives T_r and its
+    first two derivatives; absent, they are zero.
+    """
+
+    duration_s: float
+    actuator: str = "coupled"
+    theta_cmd: AngleSignal | None = None
+    theta_a: PrescribedMotion | None = None
+    torque_ref: TorqueReference | None = None
+
+
+@dataclass(frozen=True)
+class EnergyBalance:
+    """Energy flows over a run [J]: what went in, where it went, what is stored."""
+
+    electrical_in_J: float
+    resistive_J: float
+    viscous_J: float
+    friction_J: float
+    stored_change_J: float
+
+    @property
+    def residual_J(self) -> float:
+        """Energy in minus energy accounted for (0 for a conservative model)."""
+        accounted = self.resistive_J + self.viscous_J + self.friction_J + self.stored_change_J
+        return self.electrical_in_J - accounted
+
+
+@dataclass
+class SimulationResult:
+    """Signals on the control grid, the energy balance, and how the run was integrated."""
+
+    signals: pd.DataFrame
+    energy: EnergyBalance
+    control_period_s: float
+    substeps: int
+    final_state: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def step_s(self) -> float:
+        """The RK4 integration step [s]."""
+        return self.control_period_s / self.substeps
+
+
+def spectral_radius(p: PlantConstants, mode: int) -> float:
+    """Largest |eigenvalue| [1/s] of the plant linearised at rest (central differences)."""
+    n = 10  # the dynamic states; the energy integrals feed nothing back
+    x0 = np.zeros(N_STATES)
+    jac = np.zeros((n, n))
+    d_plus, d_minus = np.zeros(N_STATES), np.zeros(N_STATES)
+    for j in range(n):
+        eps = 1e-6
+        xp, xm = x0.copy(), x0.copy()
+        xp[j] += eps
+        xm[j] -= eps
+        derivatives(xp, 0.0, 0.0, mode, 0.0, 0.0, p, d_plus)
+        derivatives(xm, 0.0, 0.0, mode, 0.0, 0.0, p, d_minus)
+        jac[:, j] = (d_plus[:n] - d_minus[:n]) / (2 * eps)
+    return float(np.max(np.abs(np.linalg.eigvals(jac))))
+
+
+def choose_substeps(p: PlantConstants, mode: int, dt: float, max_speed_rad_s: float) -> int:
+    """RK4 substeps per control period so that h times the fastest mode stays <= 1.
+
+    The fastest mode is the larger of the linearised plant's spectral radius
+    and the LuGre bristle mode sigma0 |v| / F_c at the largest possible speed.
+    """
+    rho = spectral_radius(p, mode)
+    if p.friction_on:
+        rho = max(rho, p.sigma0 * max_speed_rad_s / p.F_c)
+    return max(1, math.ceil(rho * dt / RK4_STEP_RADIUS))
+
+
+def check_substeps(p: PlantConstants, mode: int, dt: float, substeps: int) -> None:
+    """Reject a substep count that puts the linearised plant outside RK4's stability region."""
+    rho = spectral_radius(p, mode)
+    needed = math.ceil(rho * dt / RK4_STABILITY_RADIUS)
+    if substeps < max(1, needed):
+        raise ParameterError(
+            f"options.substeps: {substeps} per control period is outside RK4's stability "
+            f"region for this rig (fastest mode {rho:.3g} 1/s needs at least {needed}); "
+            "leave it unset to choose automatically"
+        )
+
+
+def _control_grid(duration_s: float, dt: float) -> int:
+    n_steps = round(duration_s / dt)
+    if n_steps < 1 or not math.isclose(n_steps * dt, duration_s, rel_tol=1e-9, abs_tol=1e-12):
+        raise ParameterError(
+            f"scenario.duration_s: expected a positive whole number of control periods "
+            f"({dt:g} s), got {duration_s!r}"
+        )
+    return n_steps
+
+
+def _sampled(name: str, values: object, n: int) -> np.ndarray:
+    array = np.asarray(values, dtype=float)
+    if array.shape != (n,):
+        raise ParameterError(f"scenario.{name}: expected {n} samples, got shape {array.shape}")
+    if not np.all(np.isfinite(array)):
+        raise ParameterError(f"scenario.{name}: contains non-finite values")
+    return array
+
+
+def simulate(
+    rig: Rig,
+    controller: TorqueController,
+    scenario: Scenario,
+    options: SimOptions | None = None,
+) -> SimulationResult:
+    """Simulate the rig under ``controller`` for ``scenario``; raises on bad input or divergence."""
+    options = options or SimOptions()
+    if scenario.actuator not in ACTUATOR_MODES:
+        raise ParameterError(
+            f"scenario.actuator: expected one of {sorted(ACTUATOR_MODES)}, "
+            f"got {scenario.actuator!r}"
+        )
+    mode = ACTUATOR_MODES[scenario.actuator]
+    if mode == ACTUATOR_PRESCRIBED and scenario.theta_a is None:
+        raise ParameterError("scenario.theta_a: the prescribed mode needs the actuator motion")
+    if options.control_rate_Hz <= 0:
+        raise ParameterError(
+            f"options.control_rate_Hz: expected > 0, got {options.control_rate_Hz}"
+        )
+    dt = 1.0 / options.control_rate_Hz
+    n_steps = _control_grid(scenario.duration_s, dt)
+    t = np.arange(n_steps) * dt
+
+    servo_ratio = options.control_rate_Hz / rig.actuator.servo.sample_rate_Hz
+    servo_every = round(servo_ratio)
+    if servo_every < 1 or not math.isclose(servo_every, servo_ratio, rel_tol=1e-9):
+        raise ParameterError(
+            "actuator.servo.sample_rate_Hz: expected an integer divisor of the control rate "
+            f"{options.control_rate_Hz:g} Hz, got {rig.actuator.servo.sample_rate_Hz:g}"
+        )
+
+    p = plant_constants(rig)
+    theta_cmd = np.zeros(n_steps)
+    if mode == ACTUATOR_COUPLED and scenario.theta_cmd is not None:
+        theta_cmd = _sampled("theta_cmd", scenario.theta_cmd(t), n_steps)
+    torque_ref = np.zeros((n_steps, 3))
+    if scenario.torque_ref is not None:
+        for i, values in enumerate(scenario.torque_ref(t)):
+            torque_ref[:, i] = _sampled("torque_ref", values, n_steps)
+
+    # the drive's voltage limit bounds the loading motor's speed; an imposed motion may exceed it
+    max_speed = p.V_max / p.k_b
+    prescribed = np.zeros((0, 2))
+    if mode == ACTUATOR_PRESCRIBED:
+        _, coarse_speed = scenario.theta_a(t)
+        max_speed += float(np.max(np.abs(_sampled("theta_a", coarse_speed, n_steps))))
+    if options.substeps is None:
+        n_sub = choose_substeps(p, mode, dt, max_speed)
+    else:
+        n_sub = options.substeps
+        check_substeps(p, mode, dt, n_sub)
+    if mode == ACTUATOR_PRESCRIBED:
+        stage_t = np.arange(2 * n_steps * n_sub + 1) * (dt / (2 * n_sub))
+        angle, speed = scenario.theta_a(stage_t)
+        prescribed = np.column_stack(
+            [_sampled("theta_a", angle, stage_t.size), _sampled("theta_a", speed, stage_t.size)]
+        )
+
+    noise_std = rig.sensors.torque_noise_std_Nm
+    torque_noise = np.zeros(0)
+    if noise_std > 0:
+        torque_noise = noise_std * np.random.default_rng(options.seed).standard_normal(n_steps)
+
+    x = np.zeros(N_STATES)
+    th_a_start = prescribed[0, 0] if mode == ACTUATOR_PRESCRIBED else 0.0
+    x[X_THM] = th_a_start  # the rig starts at rest with the shaft untwisted
+    stored_start = stored_energy(x, mode, th_a_start, p)
+    out = np.zeros((n_steps, N_SIGNALS))
+    diagnostics = np.zeros((n_steps, len(controller.diagnostics)))
+    status, k_stop, state_index = run_kernel(
+        p,
+        servo_constants(rig.actuator),
+        controller.kind,
+        controller.parameters(dt),
+        controller.initial_state(),
+        mode,
+        dt,
+        n_sub,
+        servo_every,
+        theta_cmd,
+        torque_ref,
+        prescribed,
+        torque_noise,
+        x,
+        out,
+        diagnostics,
+    )
+    if status != STATUS_OK:
+        raise _divergence(status, k_stop, state_index, dt)
+
+    signals = pd.DataFrame(out, columns=list(SIGNAL_NAMES))
+    for j, name in enumerate(controller.diagnostics):
+        signals[f"ctrl_{name}"] = diagnostics[:, j]
+    th_a_end = prescribed[-1, 0] if mode == ACTUATOR_PRESCRIBED else 0.0
+    energy = EnergyBalance(
+        electrical_in_J=float(x[X_E_IN]),
+        resistive_J=float(x[X_E_RES]),
+        viscous_J=float(x[X_E_VISC]),
+        friction_J=float(x[X_E_FRIC]),
+        stored_change_J=stored_energy(x, mode, th_a_end, p) - stored_start,
+    )
+    return SimulationResult(
+        signals=signals,
+        energy=energy,
+        control_period_s=dt,
+        substeps=n_sub,
+        final_state=dict(zip(STATE_NAMES, x.tolist(), strict=True)),
+    )
+
+
+def _divergence(status: int, k: int, state_index: int, dt: float) -> SimulationDiverged:
+    time_s = k * dt
+    if status == STATUS_BAD_CONTROL:
+        what = "the torque controller's output"
+        why = "is not finite"
+    else:
+        what = STATE_NAMES[state_index]
+        why = "is not finite" if status != STATUS_OUT_OF_BOUNDS else "left its physical bounds"
+    return SimulationDiverged(
+        f"simulation diverged at t = {time_s:.6f} s: {what} {why} "
+        "(numerically unstable: check the controller gains and the integration step)",
+        time_s=time_s,
+        state=what,
+    )

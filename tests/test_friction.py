@@ -1,0 +1,91 @@
+"""LuGre friction: Stribeck steady state and pre-sliding stiffness (Canudas de Wit 1995)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from qualify.control import OpenLoop
+from qualify.rig import Rig
+from qualify.rig.friction import lugre
+from qualify.sim import Scenario, simulate
+
+FR = Rig().friction
+F_c, F_s, v_s = FR.coulomb_Nm, FR.static_Nm, FR.stribeck_velocity_rad_s
+sigma0, sigma1, sigma2 = FR.sigma0_Nm_per_rad, FR.sigma1_Nm_s_per_rad, FR.sigma2_Nm_s_per_rad
+PARAMS = (F_c, F_s, v_s, sigma0, sigma1, sigma2)
+
+
+def stribeck_steady_state(v: float) -> float:
+    """Steady-state LuGre friction: g(v) sgn(v) + sigma2 v."""
+    return (F_c + (F_s - F_c) * np.exp(-((v / v_s) ** 2))) * np.sign(v) + sigma2 * v
+
+
+@pytest.mark.parametrize("v_over_vs", [-2.0, 0.3, 0.7, 1.0, 1.5, 2.0, 3.0, 10.0])
+def test_component_steady_state_is_the_stribeck_curve(v_over_vs: float) -> None:
+    """The model's own functions, integrated at an imposed velocity by an independent solver."""
+    v = v_over_vs * v_s
+    tau = F_s / (sigma0 * abs(v))  # slowest bristle time constant
+    sol = solve_ivp(
+        lambda t, z: [lugre(v, z[0], *PARAMS)[0]],
+        (0, 30 * tau),
+        [0.0],
+        method="LSODA",
+        rtol=1e-12,
+        atol=1e-15,
+    )
+    _, friction = lugre(v, sol.y[0, -1], *PARAMS)
+    assert friction == pytest.approx(stribeck_steady_state(v), rel=1e-3)
+
+
+def _ramp(speed: float):
+    def motion(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return speed * t, np.full_like(t, speed)
+
+    return motion
+
+
+@pytest.mark.parametrize("v_over_vs", [3.0, 5.0, 10.0, 100.0, 1000.0, -1000.0])
+def test_rig_sliding_at_constant_speed_settles_on_stribeck_curve(v_over_vs: float) -> None:
+    """The loading motor dragged at constant speed through the shaft (prescribed actuator).
+
+    Below ~2.6 v_s steady sliding is unstable here: the Stribeck slope is steeper
+    than the motor's damping (k_t k_b / R + B + sigma2 = 4.7 Nm s/rad), so those
+    speeds are checked on the component above.
+    """
+    v = v_over_vs * v_s
+    tau = F_s / (sigma0 * abs(v))
+    duration = round(max(1.0, 12 * tau), 1)
+    result = simulate(
+        Rig(), OpenLoop(), Scenario(duration, actuator="prescribed", theta_a=_ramp(v))
+    )
+    sig = result.signals.iloc[-1]
+    expected = stribeck_steady_state(v)
+    assert sig.omega_m_rad_s == pytest.approx(v, rel=1e-4)
+    assert sig.friction_Nm == pytest.approx(expected, rel=1e-3)
+    # the torque balance of the loading motor, from measured quantities only
+    lm = Rig().loading_motor
+    inferred = (
+        lm.torque_constant_Nm_per_A * sig.i_q_A
+        - lm.viscous_damping_Nm_s_per_rad * sig.omega_m_rad_s
+        - sig.torque_load_Nm
+    )
+    assert inferred == pytest.approx(expected, rel=1e-3)
+
+
+def test_presliding_small_motion_shows_bristle_stiffness() -> None:
+    """Motion of ~1e-5 rad (0.1 % of F_c / sigma0): friction is a spring sigma0 plus damping."""
+    amplitude, f_Hz = 1e-5, 1.0
+    w = 2 * np.pi * f_Hz
+
+    def motion(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return amplitude * np.sin(w * t), amplitude * w * np.cos(w * t)
+
+    sig = simulate(Rig(), OpenLoop(), Scenario(3.0, actuator="prescribed", theta_a=motion)).signals
+    steady = sig[sig.time_s >= 1.0]
+    basis = np.column_stack([steady.theta_m_rad, steady.omega_m_rad_s, np.ones(len(steady))])
+    (stiffness, damping, _), *_ = np.linalg.lstsq(basis, steady.friction_Nm, rcond=None)
+    assert stiffness == pytest.approx(sigma0, rel=0.01)
+    assert damping == pytest.approx(sigma1 + sigma2, rel=0.05)
+    assert steady.friction_Nm.abs().max() < 0.01 * F_c  # far from breakaway
