@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from qualify.cli import demo_command
+from qualify.cli import DEMO_PROFILE
 from qualify.control import OpenLoop
 from qualify.rig import Rig
 from qualify.sim import Scenario, simulate
@@ -31,11 +31,11 @@ REPEATS = 7
 
 COLD_START = """
 import time; t = time.perf_counter()
-from qualify.cli import demo_command
+from qualify.cli import DEMO_PROFILE
 from qualify.control import OpenLoop
 from qualify.rig import Rig
 from qualify.sim import Scenario, simulate
-simulate(Rig(), OpenLoop(), Scenario(0.01, theta_cmd=demo_command))
+simulate(Rig(), OpenLoop(), Scenario(0.01, profile=DEMO_PROFILE))
 print(time.perf_counter() - t)
 """
 
@@ -49,9 +49,9 @@ def cold_start_s() -> float:
 
 def single_run_wall_s() -> list[float]:
     """Wall times of REPEATS full coupled 10 s runs."""
-    scenario = Scenario(DURATION_S, actuator="coupled", theta_cmd=demo_command)
+    scenario = Scenario(DURATION_S, actuator="coupled", profile=DEMO_PROFILE)
     controller = OpenLoop(amplitude_V=2.0, frequency_Hz=1.0)
-    simulate(Rig(), controller, Scenario(0.01, theta_cmd=demo_command))
+    simulate(Rig(), controller, Scenario(0.01, profile=DEMO_PROFILE))
     times = []
     for _ in range(REPEATS):
         start = time.perf_counter()

@@ -20,22 +20,24 @@ import numpy as np
 from qualify import __version__
 from qualify.control import OpenLoop
 from qualify.errors import QualifyError
+from qualify.profiles import MultiSineProfile, SineComponent
 from qualify.rig import Rig
 from qualify.sim import Scenario, SimulationResult, simulate
 from qualify.units import DEG_PER_RAD
 
-
-def demo_command(t: np.ndarray) -> np.ndarray:
-    """A smooth deflection history with reversals [rad]: 6 deg at 0.7 Hz plus 2 deg at 3.1 Hz."""
-    return np.radians(6.0) * np.sin(2 * np.pi * 0.7 * t) + np.radians(2.0) * np.sin(
-        2 * np.pi * 3.1 * t
-    )
+# A smooth deflection history with reversals: 6 deg at 0.7 Hz plus 2 deg at 3.1 Hz.
+DEMO_PROFILE = MultiSineProfile(
+    components=[
+        SineComponent(amplitude_deg=6.0, frequency_Hz=0.7),
+        SineComponent(amplitude_deg=2.0, frequency_Hz=3.1),
+    ]
+)
 
 
 def run_demo(duration_s: float) -> tuple[SimulationResult, float]:
-    """The coupled rig, actuator following :func:`demo_command`, loading motor uncompensated."""
-    scenario = Scenario(duration_s=duration_s, actuator="coupled", theta_cmd=demo_command)
-    simulate(Rig(), OpenLoop(), Scenario(duration_s=0.01, theta_cmd=demo_command))  # warm-up
+    """The coupled rig, actuator following ``DEMO_PROFILE``, loading motor uncompensated."""
+    scenario = Scenario(duration_s=duration_s, actuator="coupled", profile=DEMO_PROFILE)
+    simulate(Rig(), OpenLoop(), Scenario(duration_s=0.01, profile=DEMO_PROFILE))  # warm-up
     start = time.perf_counter()
     result = simulate(Rig(), OpenLoop(), scenario)
     return result, time.perf_counter() - start

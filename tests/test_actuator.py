@@ -7,6 +7,7 @@ import pytest
 import scipy.signal
 
 from qualify.control import OpenLoop
+from qualify.profiles import SineProfile, StepProfile
 from qualify.rig import ACTUATOR_DATASHEET, Rig
 from qualify.sim import Scenario, simulate
 from tests.sine_fit import phasor, steady_window
@@ -76,10 +77,10 @@ def linear_step_overshoot_pct() -> float:
 
 def simulated_gain(f_Hz: float) -> complex:
     amplitude = np.radians(0.5)
-    w = 2 * np.pi * f_Hz
     periods = max(3, int(0.25 * f_Hz))
     duration = round((0.3 + periods / f_Hz) * 1e4 + 1) / 1e4
-    scenario = Scenario(duration, theta_cmd=lambda t: amplitude * np.sin(w * t))
+    command = SineProfile(amplitude_deg=0.5, frequency_Hz=f_Hz)
+    scenario = Scenario(duration, profile=command)
     sig = simulate(UNLOADED, OpenLoop(), scenario).signals
     window = steady_window(sig.time_s.values, f_Hz, 0.3, periods)
     return phasor(sig.time_s.values[window], sig.theta_a_rad.values[window], f_Hz) / amplitude
@@ -103,7 +104,9 @@ def test_unloaded_bandwidth_is_the_datasheet_value() -> None:
 
 
 def test_unloaded_step_overshoot_is_the_datasheet_value() -> None:
-    scenario = Scenario(0.5, theta_cmd=lambda t: np.full_like(t, SMALL_STEP))
+    scenario = Scenario(
+        profile=StepProfile(amplitude_deg=np.degrees(SMALL_STEP), step_time_s=0.0, duration_s=0.5)
+    )
     sig = simulate(UNLOADED, OpenLoop(), scenario).signals
     overshoot_pct = 100 * (sig.theta_a_rad.max() / SMALL_STEP - 1)
     assert sig.theta_a_rad.iloc[-1] == pytest.approx(SMALL_STEP, rel=1e-3)
@@ -120,7 +123,7 @@ def _holding_against(load_Nm: float) -> tuple[float, float]:
     lm = rig.loading_motor
     u = load_Nm * lm.resistance_ohm / (lm.torque_constant_Nm_per_A * lm.amplifier_gain_V_per_V)
     target = np.radians(5.0)
-    scenario = Scenario(3.0, theta_cmd=lambda t: np.full_like(t, target))
+    scenario = Scenario(profile=StepProfile(amplitude_deg=5.0, step_time_s=0.0, duration_s=3.0))
     sig = simulate(rig, OpenLoop(offset_V=u), scenario).signals.iloc[-1]
     return sig.torque_load_Nm, sig.theta_a_rad - target
 

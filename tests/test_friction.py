@@ -7,6 +7,7 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from qualify.control import OpenLoop
+from qualify.profiles import FunctionProfile, SineProfile
 from qualify.rig import Rig
 from qualify.rig.friction import lugre
 from qualify.sim import Scenario, simulate
@@ -39,11 +40,8 @@ def test_component_steady_state_is_the_stribeck_curve(v_over_vs: float) -> None:
     assert friction == pytest.approx(stribeck_steady_state(v), rel=1e-3)
 
 
-def _ramp(speed: float):
-    def motion(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        return speed * t, np.full_like(t, speed)
-
-    return motion
+def _ramp(speed: float, duration_s: float) -> FunctionProfile:
+    return FunctionProfile(lambda t: (speed * t, speed, 0.0), duration_s)
 
 
 @pytest.mark.parametrize("v_over_vs", [3.0, 5.0, 10.0, 100.0, 1000.0, -1000.0])
@@ -57,9 +55,8 @@ def test_rig_sliding_at_constant_speed_settles_on_stribeck_curve(v_over_vs: floa
     v = v_over_vs * v_s
     tau = F_s / (sigma0 * abs(v))
     duration = round(max(1.0, 12 * tau), 1)
-    result = simulate(
-        Rig(), OpenLoop(), Scenario(duration, actuator="prescribed", theta_a=_ramp(v))
-    )
+    scenario = Scenario(actuator="prescribed", profile=_ramp(v, duration))
+    result = simulate(Rig(), OpenLoop(), scenario)
     sig = result.signals.iloc[-1]
     expected = stribeck_steady_state(v)
     assert sig.omega_m_rad_s == pytest.approx(v, rel=1e-4)
@@ -76,13 +73,8 @@ def test_rig_sliding_at_constant_speed_settles_on_stribeck_curve(v_over_vs: floa
 
 def test_presliding_small_motion_shows_bristle_stiffness() -> None:
     """Motion of ~1e-5 rad (0.1 % of F_c / sigma0): friction is a spring sigma0 plus damping."""
-    amplitude, f_Hz = 1e-5, 1.0
-    w = 2 * np.pi * f_Hz
-
-    def motion(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        return amplitude * np.sin(w * t), amplitude * w * np.cos(w * t)
-
-    sig = simulate(Rig(), OpenLoop(), Scenario(3.0, actuator="prescribed", theta_a=motion)).signals
+    motion = SineProfile(amplitude_deg=np.degrees(1e-5), frequency_Hz=1.0, duration_s=3.0)
+    sig = simulate(Rig(), OpenLoop(), Scenario(actuator="prescribed", profile=motion)).signals
     steady = sig[sig.time_s >= 1.0]
     basis = np.column_stack([steady.theta_m_rad, steady.omega_m_rad_s, np.ones(len(steady))])
     (stiffness, damping, _), *_ = np.linalg.lstsq(basis, steady.friction_Nm, rcond=None)

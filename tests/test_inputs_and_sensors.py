@@ -7,6 +7,7 @@ import pytest
 
 from qualify.control import OpenLoop
 from qualify.errors import ParameterError, SimulationDiverged
+from qualify.profiles import FunctionProfile
 from qualify.rig import Rig, build_rig
 from qualify.rig.plant import STATE_NAMES
 from qualify.sim import Scenario, SimOptions, simulate
@@ -37,10 +38,11 @@ def test_scenario_errors_are_reported_not_raised_from_numpy() -> None:
         simulate(Rig(), OpenLoop(), Scenario(duration_s=0.00015))
     with pytest.raises(ParameterError, match="actuator: expected one of"):
         simulate(Rig(), OpenLoop(), Scenario(duration_s=0.1, actuator="clamped"))
-    with pytest.raises(ParameterError, match="theta_a"):
+    with pytest.raises(ParameterError, match="prescribed mode needs"):
         simulate(Rig(), OpenLoop(), Scenario(duration_s=0.1, actuator="prescribed"))
+    broken = FunctionProfile(lambda t: (np.full_like(t, np.nan), 0, 0), 0.1)
     with pytest.raises(ParameterError, match="non-finite"):
-        simulate(Rig(), OpenLoop(), Scenario(0.1, theta_cmd=lambda t: np.full_like(t, np.nan)))
+        simulate(Rig(), OpenLoop(), Scenario(profile=broken))
     rig = Rig().with_overrides({"actuator.servo.sample_rate_Hz": 3000.0})
     with pytest.raises(ParameterError, match="integer divisor"):
         simulate(rig, OpenLoop(), Scenario(duration_s=0.1))

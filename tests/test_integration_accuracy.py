@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from qualify.control import OpenLoop
+from qualify.profiles import FunctionProfile, SineProfile
 from qualify.rig import Rig
 from qualify.sim import Scenario, SimOptions, simulate
 
@@ -17,7 +18,7 @@ def command(t: np.ndarray) -> np.ndarray:
 
 
 # friction on, servo rate limit and current limit active, loading motor pushing back
-NONLINEAR = Scenario(duration_s=2.0, actuator="coupled", theta_cmd=command)
+NONLINEAR = Scenario(actuator="coupled", profile=FunctionProfile(lambda t: (command(t), 0, 0), 2.0))
 PUSHBACK = OpenLoop(amplitude_V=4.0, frequency_Hz=3.0, offset_V=-1.0)
 
 
@@ -66,13 +67,8 @@ def test_energy_bookkeeping_matches_the_signal_table() -> None:
 
 def test_energy_balance_with_prescribed_motion() -> None:
     """With the actuator prescribed, the imposed motion's work on the shaft counts as input."""
-    w = 2 * np.pi * 2.0
-    amplitude = np.radians(5.0)
-    scenario = Scenario(
-        duration_s=1.0,
-        actuator="prescribed",
-        theta_a=lambda t: (amplitude * np.sin(w * t), amplitude * w * np.cos(w * t)),
-    )
+    motion = SineProfile(amplitude_deg=5.0, frequency_Hz=2.0, duration_s=1.0)
+    scenario = Scenario(actuator="prescribed", profile=motion)
     energy = simulate(Rig(), PUSHBACK, scenario).energy
     assert abs(energy.residual_J) < 0.005 * abs(energy.electrical_in_J)
 

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from qualify.control import OpenLoop
+from qualify.profiles import SineProfile
 from qualify.rig import Rig
 from qualify.sim import Scenario, simulate
 from tests.sine_fit import phasor, steady_window
@@ -72,15 +73,10 @@ def test_transfer_function_agrees_with_independent_figures() -> None:
 
 @pytest.mark.parametrize("f_Hz", [0.5, 2.0, 5.0, 10.0, 20.0, 40.0])
 def test_prescribed_sine_surplus_torque_matches_analytic(f_Hz: float) -> None:
-    amplitude = np.radians(5.0)
-    w = 2 * np.pi * f_Hz
-
-    def motion(t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        return amplitude * np.sin(w * t), amplitude * w * np.cos(w * t)
-
     settle, periods = _settle_and_periods(f_Hz)
     duration = round((settle + periods / f_Hz) / CONTROL_PERIOD + 1) * CONTROL_PERIOD
-    scenario = Scenario(duration_s=duration, actuator="prescribed", theta_a=motion)
+    motion = SineProfile(amplitude_deg=5.0, frequency_Hz=f_Hz)
+    scenario = Scenario(duration_s=duration, actuator="prescribed", profile=motion)
     sig = simulate(RIG, OpenLoop(), scenario).signals
     window = steady_window(sig.time_s.values, f_Hz, settle, periods)
     t = sig.time_s.values[window]

@@ -29,7 +29,8 @@ M_I_Q = 6  # drive's q-axis current measurement [A]
 M_TORQUE_REF = 7  # torque reference T_r [Nm]
 M_TORQUE_REF_RATE = 8  # dT_r/dt [Nm/s]
 M_TORQUE_REF_ACCEL = 9  # d2T_r/dt2 [Nm/s^2]
-N_MEASUREMENTS = 10
+M_ACCEL_A = 10  # actuator acceleration estimate [rad/s^2] (filtered difference of M_OMEGA_A)
+N_MEASUREMENTS = 11
 
 
 class TorqueController(BaseModel):

@@ -96,6 +96,13 @@ class Sensors(_Params):
     actuator_encoder_counts_per_rev: NonNegative = Field(
         0.0, description="Actuator-side encoder resolution [counts/rev]; 0 ideal."
     )
+    acceleration_filter_time_constant_s: Positive = Field(
+        5e-4,
+        description=(
+            "First-order low-pass on the differenced actuator speed that estimates its "
+            "acceleration [s] (318 Hz)."
+        ),
+    )
 
 
 class LuGreFriction(_Params):

@@ -110,6 +110,7 @@ class PlantConstants(NamedTuple):
     torque_resolution: float
     motor_counts: float
     actuator_counts: float
+    accel_filter_tau: float
 
 
 def plant_constants(rig: Rig) -> PlantConstants:
@@ -157,6 +158,7 @@ def plant_constants(rig: Rig) -> PlantConstants:
         torque_resolution=rig.sensors.torque_resolution_Nm,
         motor_counts=rig.sensors.motor_encoder_counts_per_rev,
         actuator_counts=rig.sensors.actuator_encoder_counts_per_rev,
+        accel_filter_tau=rig.sensors.acceleration_filter_time_constant_s,
     )
 
 

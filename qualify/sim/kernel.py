@@ -3,8 +3,10 @@
 At each control instant t_k = k T the loop
 
 1. forms the measurement vector from the plant state (sensor noise and
-   quantisation applied) and runs the torque controller, whose output u is
-   held until t_{k+1} (zero-order hold);
+   quantisation applied, the actuator's acceleration estimated by a filtered
+   difference), evaluates the torque reference (:mod:`qualify.loads.reference`)
+   and runs the torque controller, whose output u is held until t_{k+1}
+   (zero-order hold);
 2. turns u into the drive's held input (amplifier voltage, or current command);
 3. runs the actuator's servo at its own rate (an integer divisor of 1/T);
 4. records the signal row for t_k (state at t_k, inputs applied from t_k);
@@ -24,6 +26,7 @@ from numba import njit
 
 from qualify.control.dispatch import torque_controller_step
 from qualify.control.interface import (
+    M_ACCEL_A,
     M_I_Q,
     M_OMEGA_A,
     M_OMEGA_M,
@@ -96,6 +99,27 @@ def quantize(value: float, quantum: float) -> float:
 
 
 @njit(cache=True)
+def torque_reference(
+    k: int,
+    base: np.ndarray,
+    gain: np.ndarray,
+    measured: bool,
+    theta: float,
+    omega: float,
+    alpha: float,
+) -> tuple[float, float, float]:
+    """T_r, dT_r/dt, d2T_r/dt2 at sample k (product rule on A(t) + G(t) theta when measured)."""
+    if not measured:
+        return base[k, 0], base[k, 1], base[k, 2]
+    g0, g1, g2 = gain[k, 0], gain[k, 1], gain[k, 2]
+    return (
+        base[k, 0] + g0 * theta,
+        base[k, 1] + g1 * theta + g0 * omega,
+        base[k, 2] + g2 * theta + 2.0 * g1 * omega + g0 * alpha,
+    )
+
+
+@njit(cache=True)
 def _rk4_substep(
     x, h, q_input, v_a, mode, th0, w0, th1, w1, th2, w2, p, k1, k2, k3, k4, xs
 ) -> None:
@@ -126,7 +150,8 @@ def run_kernel(
     n_sub: int,
     servo_every: int,
     theta_cmd: np.ndarray,
-    torque_ref: np.ndarray,
+    reference_base: np.ndarray,
+    reference_gain: np.ndarray,
     prescribed: np.ndarray,
     torque_noise: np.ndarray,
     x: np.ndarray,
@@ -136,7 +161,8 @@ def run_kernel(
     """Simulate ``out.shape[0]`` control periods; returns (status, step reached, state index).
 
     ``x`` holds the initial state and is advanced in place. ``theta_cmd`` [rad]
-    and ``torque_ref`` (T_r, dT_r/dt, d2T_r/dt2) are on the control grid;
+    and the torque-reference tables (``reference_gain`` empty for a reference
+    that does not use the measured angle) are on the control grid;
     ``prescribed`` holds (angle, speed) at every half substep in prescribed
     mode; ``torque_noise`` [Nm] is one sample per step or empty.
     """
@@ -153,6 +179,10 @@ def run_kernel(
     motor_quantum = two_pi / p.motor_counts if p.motor_counts > 0.0 else 0.0
     actuator_quantum = two_pi / p.actuator_counts if p.actuator_counts > 0.0 else 0.0
     noisy = torque_noise.shape[0] > 0
+    measured_load = reference_gain.shape[0] > 0
+    accel_gain = dt / (p.accel_filter_tau + dt)
+    accel_estimate = 0.0
+    w_a_previous = 0.0
     v_a = 0.0
     th0 = w0 = th1 = w1 = th2 = w2 = 0.0
 
@@ -174,6 +204,12 @@ def run_kernel(
         torque_meas = torque_true + torque_noise[k] if noisy else torque_true
         torque_meas = quantize(torque_meas, p.torque_resolution)
         th_a_meas = quantize(th_a, actuator_quantum)
+        if k > 0:
+            accel_estimate += accel_gain * ((w_a - w_a_previous) / dt - accel_estimate)
+        w_a_previous = w_a
+        T_r, dT_r, d2T_r = torque_reference(
+            k, reference_base, reference_gain, measured_load, th_a_meas, w_a, accel_estimate
+        )
         meas[M_TIME] = k * dt
         meas[M_TORQUE] = torque_meas
         meas[M_THETA_M] = quantize(x[X_THM], motor_quantum)
@@ -181,9 +217,10 @@ def run_kernel(
         meas[M_THETA_A] = th_a_meas
         meas[M_OMEGA_A] = w_a
         meas[M_I_Q] = x[X_IQ]
-        meas[M_TORQUE_REF] = torque_ref[k, 0]
-        meas[M_TORQUE_REF_RATE] = torque_ref[k, 1]
-        meas[M_TORQUE_REF_ACCEL] = torque_ref[k, 2]
+        meas[M_TORQUE_REF] = T_r
+        meas[M_TORQUE_REF_RATE] = dT_r
+        meas[M_TORQUE_REF_ACCEL] = d2T_r
+        meas[M_ACCEL_A] = accel_estimate
         u = torque_controller_step(
             controller_kind, controller_params, controller_state, meas, diagnostics[k]
         )
@@ -210,7 +247,7 @@ def run_kernel(
         row[S_OMEGA_A] = w_a
         row[S_THETA_M] = x[X_THM]
         row[S_OMEGA_M] = x[X_WM]
-        row[S_TORQUE_REF] = torque_ref[k, 0]
+        row[S_TORQUE_REF] = T_r
         row[S_TORQUE_LOAD] = torque_true
         row[S_TORQUE_MEAS] = torque_meas
         row[S_FRICTION] = T_f

@@ -17,6 +17,8 @@ import pandas as pd
 from qualify.control.interface import TorqueController
 from qualify.control.servo import servo_constants
 from qualify.errors import ParameterError, SimulationDiverged
+from qualify.loads import LoadCalculator, LoadReference, load_reference
+from qualify.profiles import Profile
 from qualify.rig.params import Rig
 from qualify.rig.plant import (
     ACTUATOR_COUPLED,
@@ -43,8 +45,6 @@ from qualify.sim.signals import N_SIGNALS, SIGNAL_NAMES
 RK4_STEP_RADIUS = 1.0
 RK4_STABILITY_RADIUS = 2.785
 
-AngleSignal = Callable[[np.ndarray], np.ndarray]
-PrescribedMotion = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
 TorqueReference = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray]]
 
 
@@ -61,16 +61,19 @@ class SimOptions:
 class Scenario:
     """What drives one run (all SI).
 
-    ``actuator`` is ``coupled`` (the actuator under test follows ``theta_cmd``
-    with its servo), ``locked`` (theta_a = 0) or ``prescribed`` (theta_a and
-    its rate given exactly by ``theta_a``). ``torque_ref`` gives T_r and its
-    first two derivatives; absent, they are zero.
+    ``actuator`` is ``coupled`` (the actuator under test follows the
+    profile's command with its servo), ``locked`` (theta_a = 0) or
+    ``prescribed`` (theta_a is the profile's command exactly: an ideal
+    actuator). The torque reference comes from ``load`` applied to the
+    profile, or directly from ``torque_ref`` (T_r and its first two
+    derivatives as functions of time); with neither it is zero.
+    ``duration_s`` defaults to the profile's.
     """
 
-    duration_s: float
+    duration_s: float | None = None
     actuator: str = "coupled"
-    theta_cmd: AngleSignal | None = None
-    theta_a: PrescribedMotion | None = None
+    profile: Profile | None = None
+    load: LoadCalculator | None = None
     torque_ref: TorqueReference | None = None
 
 
@@ -181,14 +184,24 @@ def simulate(
             f"got {scenario.actuator!r}"
         )
     mode = ACTUATOR_MODES[scenario.actuator]
-    if mode == ACTUATOR_PRESCRIBED and scenario.theta_a is None:
-        raise ParameterError("scenario.theta_a: the prescribed mode needs the actuator motion")
+    profile = scenario.profile
+    if mode == ACTUATOR_PRESCRIBED and profile is None:
+        raise ParameterError("scenario.profile: the prescribed mode needs the actuator motion")
+    if scenario.load is not None and profile is None:
+        raise ParameterError("scenario.profile: a load calculator needs a profile")
+    if scenario.load is not None and scenario.torque_ref is not None:
+        raise ParameterError("scenario: give a load calculator or a torque_ref, not both")
     if options.control_rate_Hz <= 0:
         raise ParameterError(
             f"options.control_rate_Hz: expected > 0, got {options.control_rate_Hz}"
         )
     dt = 1.0 / options.control_rate_Hz
-    n_steps = _control_grid(scenario.duration_s, dt)
+    duration_s = scenario.duration_s
+    if duration_s is None:
+        if profile is None:
+            raise ParameterError("scenario.duration_s: needed when there is no profile")
+        duration_s = profile.duration_s
+    n_steps = _control_grid(duration_s, dt)
     t = np.arange(n_steps) * dt
 
     servo_ratio = options.control_rate_Hz / rig.actuator.servo.sample_rate_Hz
@@ -201,19 +214,16 @@ def simulate(
 
     p = plant_constants(rig)
     theta_cmd = np.zeros(n_steps)
-    if mode == ACTUATOR_COUPLED and scenario.theta_cmd is not None:
-        theta_cmd = _sampled("theta_cmd", scenario.theta_cmd(t), n_steps)
-    torque_ref = np.zeros((n_steps, 3))
-    if scenario.torque_ref is not None:
-        for i, values in enumerate(scenario.torque_ref(t)):
-            torque_ref[:, i] = _sampled("torque_ref", values, n_steps)
+    if mode == ACTUATOR_COUPLED and profile is not None:
+        theta_cmd = _sampled("profile command", profile.command(t)[0], n_steps)
+    reference = _torque_reference(scenario, t, dt)
 
     # the drive's voltage limit bounds the loading motor's speed; an imposed motion may exceed it
     max_speed = p.V_max / p.k_b
     prescribed = np.zeros((0, 2))
     if mode == ACTUATOR_PRESCRIBED:
-        _, coarse_speed = scenario.theta_a(t)
-        max_speed += float(np.max(np.abs(_sampled("theta_a", coarse_speed, n_steps))))
+        coarse_speed = _sampled("profile rate", profile.command(t)[1], n_steps)
+        max_speed += float(np.max(np.abs(coarse_speed)))
     if options.substeps is None:
         n_sub = choose_substeps(p, mode, dt, max_speed)
     else:
@@ -221,9 +231,12 @@ def simulate(
         check_substeps(p, mode, dt, n_sub)
     if mode == ACTUATOR_PRESCRIBED:
         stage_t = np.arange(2 * n_steps * n_sub + 1) * (dt / (2 * n_sub))
-        angle, speed = scenario.theta_a(stage_t)
+        angle, speed, _ = profile.command(stage_t)
         prescribed = np.column_stack(
-            [_sampled("theta_a", angle, stage_t.size), _sampled("theta_a", speed, stage_t.size)]
+            [
+                _sampled("profile command", angle, stage_t.size),
+                _sampled("profile rate", speed, stage_t.size),
+            ]
         )
 
     noise_std = rig.sensors.torque_noise_std_Nm
@@ -248,7 +261,8 @@ def simulate(
         n_sub,
         servo_every,
         theta_cmd,
-        torque_ref,
+        reference.base,
+        reference.gain,
         prescribed,
         torque_noise,
         x,
@@ -276,6 +290,21 @@ def simulate(
         substeps=n_sub,
         final_state=dict(zip(STATE_NAMES, x.tolist(), strict=True)),
     )
+
+
+def _torque_reference(scenario: Scenario, t: np.ndarray, dt: float) -> LoadReference:
+    n = t.size
+    if scenario.load is not None:
+        reference = load_reference(scenario.load, scenario.profile, t, dt)
+        for name, table in (("base", reference.base), ("gain", reference.gain)):
+            if not np.all(np.isfinite(table)):
+                raise ParameterError(f"load: the torque reference ({name}) is not finite")
+        return reference
+    base = np.zeros((n, 3))
+    if scenario.torque_ref is not None:
+        for i, values in enumerate(scenario.torque_ref(t)):
+            base[:, i] = _sampled("torque_ref", values, n)
+    return LoadReference(base=base, gain=np.zeros((0, 3)))
 
 
 def _divergence(status: int, k: int, state_index: int, dt: float) -> SimulationDiverged:

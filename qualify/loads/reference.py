@@ -1,0 +1,95 @@
+"""The torque reference and its derivatives, as the control loop consumes them.
+
+The loop forms, at each sample k, from the measured actuator angle theta,
+speed omega and filtered acceleration alpha (measured-angle loads) or from
+the tables alone (commanded-angle loads):
+
+    T_r     = base0 + gain0 theta
+    dT_r    = base1 + gain1 theta + gain0 omega
+    d2T_r   = base2 + gain2 theta + 2 gain1 omega + gain0 alpha
+
+(the product rule on T_r = A(t) + G(t) theta). For commanded-angle loads the
+whole reference is in ``base``, computed here from the profile's analytic
+command derivatives; for a nonlinear (table) load,
+
+    dT_r  = F_t + F_d delta'
+    d2T_r = F_tt + 2 F_td delta' + F_dd delta'^2 + F_d delta''
+
+with the delta-partials F_d, F_dd from the load model and the explicit time
+dependence through the flight conditions (F_t, F_tt, F_td) by central
+differences over one control period. Constant flight conditions make those
+exactly zero.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from qualify.loads.calculators import (
+    HingeMomentLoad,
+    LinearHingeCoefficients,
+    LoadCalculator,
+    LoadError,
+)
+from qualify.profiles.base import Profile
+
+
+@dataclass(frozen=True)
+class LoadReference:
+    """Per-sample tables of the torque reference: ``base`` (n, 3) and ``gain`` (n, 3) or empty."""
+
+    base: np.ndarray
+    gain: np.ndarray
+
+    @property
+    def uses_measured_angle(self) -> bool:
+        """True when the loop must add gain x measured angle."""
+        return self.gain.shape[0] > 0
+
+
+def _derivatives(before: np.ndarray, now: np.ndarray, after: np.ndarray, dt: float) -> np.ndarray:
+    """(value, first, second derivative) by central differences over dt."""
+    return np.column_stack([now, (after - before) / (2 * dt), (after - 2 * now + before) / dt**2])
+
+
+def load_reference(
+    load: LoadCalculator, profile: Profile, t: np.ndarray, dt: float
+) -> LoadReference:
+    """Tables of the torque reference of ``load`` driven by ``profile`` on the grid t."""
+    shifted = [profile.conditions(t - dt), profile.conditions(t), profile.conditions(t + dt)]
+    linear = not isinstance(load, HingeMomentLoad) or isinstance(
+        load.coefficients, LinearHingeCoefficients
+    )
+    if linear:
+        (A0, G0), (A1, G1), (A2, G2) = (load.linear_terms(c) for c in shifted)
+        A, G = _derivatives(A0, A1, A2, dt), _derivatives(G0, G1, G2, dt)
+        if load.angle_source == "measured":
+            return LoadReference(base=A, gain=G)
+        delta, rate, accel = profile.command(t)
+        base = np.column_stack(
+            [
+                A[:, 0] + G[:, 0] * delta,
+                A[:, 1] + G[:, 1] * delta + G[:, 0] * rate,
+                A[:, 2] + G[:, 2] * delta + 2 * G[:, 1] * rate + G[:, 0] * accel,
+            ]
+        )
+        return LoadReference(base=base, gain=np.zeros((0, 3)))
+    if load.angle_source == "measured":
+        raise LoadError(
+            "load.angle_source: a hinge-moment table needs the commanded angle "
+            "(the table is not linear in the fin angle)"
+        )
+    delta, rate, accel = profile.command(t)
+    (F0, Fd0, _), (F1, Fd1, Fdd1), (F2, Fd2, _) = (load.moment(c, delta) for c in shifted)
+    F = _derivatives(F0, F1, F2, dt)
+    F_td = (Fd2 - Fd0) / (2 * dt)
+    base = np.column_stack(
+        [
+            F[:, 0],
+            F[:, 1] + Fd1 * rate,
+            F[:, 2] + 2 * F_td * rate + Fdd1 * rate**2 + Fd1 * accel,
+        ]
+    )
+    return LoadReference(base=base, gain=np.zeros((0, 3)))

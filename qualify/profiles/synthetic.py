@@ -1,0 +1,302 @@
+"""Synthetic flight profiles with analytic derivatives.
+
+Parameters are in the units their names say (degrees, Hz, seconds at the
+edge); :meth:`command` returns SI. Every profile carries constant flight
+conditions (:class:`ConstantFlight`) for the aerodynamic load calculator.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Callable
+from typing import Annotated, Literal
+
+import numpy as np
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+from qualify.profiles.base import Command, FlightConditions
+
+Finite = Annotated[float, Field(allow_inf_nan=False)]
+PositiveFinite = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
+NonNegativeFinite = Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
+RAD = math.pi / 180.0
+DEFAULT_MACH = 0.8
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class ConstantFlight(_Model):
+    """Constant flight conditions: Mach number or air speed, altitude, angle of attack."""
+
+    mach: PositiveFinite | None = Field(
+        None, description=f"Mach number (default {DEFAULT_MACH} unless airspeed_m_s is given)."
+    )
+    airspeed_m_s: PositiveFinite | None = Field(None, description="True air speed [m/s].")
+    altitude_m: Annotated[float, Field(ge=-500.0, le=32_000.0)] = Field(
+        3000.0, description="Geopotential altitude [m], ISA 1976 valid to 32 km."
+    )
+    alpha_deg: Finite = Field(0.0, description="Angle of attack of the vehicle [deg].")
+
+    @model_validator(mode="before")
+    @classmethod
+    def _default_speed(cls, data: object) -> object:
+        if isinstance(data, dict) and data.get("mach") is None and data.get("airspeed_m_s") is None:
+            return {**data, "mach": DEFAULT_MACH}
+        return data
+
+    @model_validator(mode="after")
+    def _one_speed(self) -> ConstantFlight:
+        if self.mach is not None and self.airspeed_m_s is not None:
+            raise ValueError("give only one of mach and airspeed_m_s")
+        return self
+
+    def at(self, t: np.ndarray) -> FlightConditions:
+        """These conditions at times t."""
+        ones = np.ones_like(t, dtype=float)
+        return FlightConditions(
+            altitude_m=self.altitude_m * ones,
+            alpha_rad=self.alpha_deg * RAD * ones,
+            mach=None if self.mach is None else self.mach * ones,
+            airspeed_m_s=None if self.airspeed_m_s is None else self.airspeed_m_s * ones,
+        )
+
+
+class _Synthetic(_Model):
+    duration_s: PositiveFinite = Field(10.0, description="Profile length [s].")
+    flight: ConstantFlight = Field(default_factory=ConstantFlight)
+
+    def conditions(self, t: np.ndarray) -> FlightConditions:
+        """Flight conditions at times t."""
+        return self.flight.at(t)
+
+
+class SineComponent(_Model):
+    """One sinusoid: amplitude [deg], frequency [Hz], phase at t = 0 [deg]."""
+
+    amplitude_deg: Finite
+    frequency_Hz: PositiveFinite
+    phase_deg: Finite = 0.0
+
+
+def _sines(t: np.ndarray, components: list[SineComponent], offset_rad: float) -> Command:
+    angle = np.full_like(t, offset_rad, dtype=float)
+    rate = np.zeros_like(angle)
+    accel = np.zeros_like(angle)
+    for c in components:
+        w = 2 * math.pi * c.frequency_Hz
+        a = c.amplitude_deg * RAD
+        phase = w * t + c.phase_deg * RAD
+        s, co = np.sin(phase), np.cos(phase)
+        angle += a * s
+        rate += a * w * co
+        accel -= a * w * w * s
+    return angle, rate, accel
+
+
+class SineProfile(_Synthetic):
+    """theta = offset + amplitude sin(2 pi f t + phase)."""
+
+    type: Literal["sine"] = "sine"
+    amplitude_deg: Finite = 5.0
+    frequency_Hz: PositiveFinite = 2.0
+    phase_deg: Finite = 0.0
+    offset_deg: Finite = 0.0
+
+    def command(self, t: np.ndarray) -> Command:
+        """Angle, rate, acceleration (SI)."""
+        component = SineComponent(
+            amplitude_deg=self.amplitude_deg,
+            frequency_Hz=self.frequency_Hz,
+            phase_deg=self.phase_deg,
+        )
+        return _sines(t, [component], self.offset_deg * RAD)
+
+
+class MultiSineProfile(_Synthetic):
+    """A sum of sinusoids plus an offset."""
+
+    type: Literal["multisine"] = "multisine"
+    components: list[SineComponent] = Field(min_length=1)
+    offset_deg: Finite = 0.0
+
+    def command(self, t: np.ndarray) -> Command:
+        """Angle, rate, acceleration (SI)."""
+        return _sines(t, self.components, self.offset_deg * RAD)
+
+
+class ChirpProfile(_Synthetic):
+    """A swept sine from start to end frequency over the duration, linear or logarithmic."""
+
+    type: Literal["chirp"] = "chirp"
+    amplitude_deg: Finite = 2.0
+    start_frequency_Hz: PositiveFinite = 0.5
+    end_frequency_Hz: PositiveFinite = 20.0
+    sweep: Literal["linear", "log"] = "linear"
+
+    def command(self, t: np.ndarray) -> Command:
+        """Angle, rate, acceleration (SI); phase phi(t) with phi' = 2 pi f(t)."""
+        f0, f1, T = self.start_frequency_Hz, self.end_frequency_Hz, self.duration_s
+        if self.sweep == "linear":
+            k = (f1 - f0) / T
+            phase = 2 * math.pi * (f0 * t + 0.5 * k * t * t)
+            dphase = 2 * math.pi * (f0 + k * t)
+            ddphase = np.full_like(t, 2 * math.pi * k, dtype=float)
+        else:
+            r = math.log(f1 / f0) / T  # f(t) = f0 exp(r t)
+            growth = np.exp(r * t)
+            phase = 2 * math.pi * f0 * (growth - 1) / r if r != 0 else 2 * math.pi * f0 * t
+            dphase = 2 * math.pi * f0 * growth
+            ddphase = 2 * math.pi * f0 * r * growth
+        a = self.amplitude_deg * RAD
+        s, c = np.sin(phase), np.cos(phase)
+        return a * s, a * c * dphase, a * (c * ddphase - s * dphase * dphase)
+
+
+class StepProfile(_Synthetic):
+    """A step from initial to initial + amplitude at step_time_s."""
+
+    type: Literal["step"] = "step"
+    amplitude_deg: Finite = 2.0
+    step_time_s: NonNegativeFinite = 0.1
+    initial_deg: Finite = 0.0
+
+    def command(self, t: np.ndarray) -> Command:
+        """Angle (SI); rate and acceleration are zero (the jump is not differentiated)."""
+        angle = (self.initial_deg + self.amplitude_deg * (t >= self.step_time_s)) * RAD
+        return angle, np.zeros_like(angle), np.zeros_like(angle)
+
+
+class StepSequenceProfile(_Synthetic):
+    """Levels held for dwell_s each, in order, the last held to the end."""
+
+    type: Literal["steps"] = "steps"
+    levels_deg: list[Finite] = Field(min_length=1)
+    dwell_s: PositiveFinite = 1.0
+
+    def command(self, t: np.ndarray) -> Command:
+        """Angle (SI); rate and acceleration zero."""
+        index = np.minimum((t // self.dwell_s).astype(int), len(self.levels_deg) - 1)
+        angle = np.asarray(self.levels_deg)[np.maximum(index, 0)] * RAD
+        return angle, np.zeros_like(angle), np.zeros_like(angle)
+
+
+class TrapezoidProfile(_Synthetic):
+    """Ramp up at start_s over ramp_s, hold for hold_s, ramp back over ramp_s, then zero."""
+
+    type: Literal["trapezoid"] = "trapezoid"
+    amplitude_deg: Finite = 5.0
+    start_s: NonNegativeFinite = 0.5
+    ramp_s: PositiveFinite = 0.5
+    hold_s: NonNegativeFinite = 2.0
+
+    def command(self, t: np.ndarray) -> Command:
+        """Angle and rate (SI); acceleration zero (corners not differentiated)."""
+        a = self.amplitude_deg * RAD
+        t1 = self.start_s
+        t2, t3 = t1 + self.ramp_s, t1 + self.ramp_s + self.hold_s
+        t4 = t3 + self.ramp_s
+        breakpoints, levels = [t1, t2, t3, t4], [0.0, a, a, 0.0]
+        angle = np.interp(t, breakpoints, levels)
+        slope = a / self.ramp_s
+        rate = np.where((t >= t1) & (t < t2), slope, 0.0) - np.where(
+            (t >= t3) & (t < t4), slope, 0.0
+        )
+        return angle, rate, np.zeros_like(angle)
+
+
+class Waypoint(_Model):
+    """The command reaches angle_deg at time_s."""
+
+    time_s: NonNegativeFinite
+    angle_deg: Finite
+
+
+DEFAULT_MANOEUVRE = (
+    (0.0, 0.0),
+    (0.8, 0.0),
+    (1.8, 6.0),
+    (2.6, 6.5),
+    (3.6, -4.0),
+    (4.4, -5.0),
+    (5.2, 2.0),
+    (6.2, 8.0),
+    (7.0, 7.0),
+    (8.0, -6.0),
+    (9.0, -2.0),
+    (10.0, 0.0),
+)
+
+
+class ManoeuvreProfile(_Synthetic):
+    """A flight-like manoeuvre: smooth (C2) moves between waypoints, with reversals.
+
+    Stands in for the seed's unpublished recorded command (its Figure 2):
+    between consecutive waypoints the angle follows a quintic smoothstep, so
+    rate and acceleration are continuous and zero at each waypoint. The
+    default is 10 s of deflections up to 8 deg with five reversals.
+    """
+
+    type: Literal["manoeuvre"] = "manoeuvre"
+    waypoints: list[Waypoint] = Field(
+        default_factory=lambda: [Waypoint(time_s=t, angle_deg=a) for t, a in DEFAULT_MANOEUVRE],
+        min_length=2,
+    )
+    scale: Finite = Field(1.0, description="Multiplies every waypoint angle.")
+
+    @model_validator(mode="after")
+    def _increasing_times(self) -> ManoeuvreProfile:
+        times = [w.time_s for w in self.waypoints]
+        if any(b <= a for a, b in itertools.pairwise(times)):
+            raise ValueError("waypoints: time_s must increase strictly")
+        return self
+
+    def command(self, t: np.ndarray) -> Command:
+        """Angle, rate, acceleration (SI); held at the last waypoint after it."""
+        times = np.array([w.time_s for w in self.waypoints])
+        angles = np.array([w.angle_deg for w in self.waypoints]) * RAD * self.scale
+        i = np.clip(np.searchsorted(times, t, side="right") - 1, 0, len(times) - 2)
+        span = times[i + 1] - times[i]
+        x = np.clip((t - times[i]) / span, 0.0, 1.0)
+        rise = angles[i + 1] - angles[i]
+        shape = x**3 * (10 - 15 * x + 6 * x * x)
+        dshape = 30 * x * x * (1 - x) ** 2
+        ddshape = 60 * x * (1 - x) * (1 - 2 * x)
+        inside = (t >= times[0]) & (t <= times[-1])
+        angle = angles[i] + rise * shape
+        rate = np.where(inside, rise * dshape / span, 0.0)
+        accel = np.where(inside, rise * ddshape / span**2, 0.0)
+        return angle, rate, accel
+
+
+class FunctionProfile:
+    """A profile from a Python function of time (for scripts and tests, not for YAML).
+
+    ``command(t)`` returns (angle [rad], rate [rad/s], acceleration [rad/s^2]).
+    """
+
+    def __init__(
+        self,
+        command: Callable[[np.ndarray], Command],
+        duration_s: float,
+        flight: ConstantFlight | None = None,
+    ) -> None:
+        self._command = command
+        self.duration_s = duration_s
+        self.flight = flight or ConstantFlight()
+
+    def command(self, t: np.ndarray) -> Command:
+        """The function's angle, rate and acceleration at t."""
+        angle, rate, accel = self._command(t)
+        shape = np.shape(t)
+        return (
+            np.broadcast_to(angle, shape),
+            np.broadcast_to(rate, shape),
+            np.broadcast_to(accel, shape),
+        )
+
+    def conditions(self, t: np.ndarray) -> FlightConditions:
+        """The constant flight conditions at t."""
+        return self.flight.at(t)
