@@ -84,6 +84,7 @@ def _parser() -> argparse.ArgumentParser:
     demo = commands.add_parser("demo", help="run one demonstration simulation of the rig")
     demo.add_argument("--duration-s", type=float, default=10.0, help="simulated time [s]")
     demo.add_argument("--signals", type=Path, help="write the signal table to this CSV file")
+    commands.add_parser("case-study", help="the seed's case study in numbers (about a minute)")
     return parser
 
 
@@ -97,6 +98,10 @@ def main(argv: list[str] | None = None) -> int:
             if args.signals:
                 _write_csv_atomically(result, args.signals)
                 print(f"  signals written to {args.signals}")
+        elif args.command == "case-study":
+            from qualify.studies.case_study import case_study_report
+
+            print(case_study_report())
     except QualifyError as exc:
         print(f"qualify: error: {exc}", file=sys.stderr)
         return exc.exit_status

@@ -81,10 +81,10 @@ class ProportionalLoad(_Model):
 class FinGeometry(_Model):
     """Planform area, mean chord and hinge-line position of the fin."""
 
-    area_m2: Annotated[float, Field(gt=0.0, allow_inf_nan=False)] = 0.02
-    chord_m: Annotated[float, Field(gt=0.0, allow_inf_nan=False)] = 0.15
+    area_m2: Annotated[float, Field(gt=0.0, allow_inf_nan=False)] = 0.025
+    chord_m: Annotated[float, Field(gt=0.0, allow_inf_nan=False)] = 0.18
     hinge_position_frac: Annotated[float, Field(ge=0.0, le=1.0)] = Field(
-        0.40, description="Hinge line from the leading edge, fraction of chord (table mode)."
+        0.35, description="Hinge line from the leading edge, fraction of chord (table mode)."
     )
 
 

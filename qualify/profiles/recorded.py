@@ -13,9 +13,10 @@ Other columns are ignored, except that a column named like a recognised
 channel with another unit (``theta_cmd_mrad``, ``alpha``) is an error.
 Channels a file lacks come from the profile's ``flight`` defaults.
 
-Resampling: the command through a not-a-knot cubic spline (C2, so its rate
-and acceleration are the spline's analytic derivatives); flight channels
-through a monotone PCHIP interpolant (no overshoot: Mach stays positive).
+Resampling: every channel through a not-a-knot cubic spline (C2), so the
+command's rate and acceleration are the spline's analytic derivatives and a
+load computed from the flight channels has a continuous second derivative
+(a C1 interpolant such as PCHIP would make d2T_r jump at every sample).
 Time is shifted so the first sample is t = 0; outside the record the first
 and last values are held.
 """
@@ -30,7 +31,7 @@ from typing import Literal
 import numpy as np
 import pandas as pd
 from pydantic import Field, PrivateAttr
-from scipy.interpolate import CubicSpline, PchipInterpolator
+from scipy.interpolate import CubicSpline
 
 from qualify.errors import QualifyError
 from qualify.profiles.base import Command, FlightConditions
@@ -54,7 +55,7 @@ class ProfileError(QualifyError):
 class _Record:
     duration_s: float
     command: CubicSpline
-    channels: dict[str, PchipInterpolator]
+    channels: dict[str, CubicSpline]
 
 
 def _channel_columns(frame: pd.DataFrame, path: Path) -> dict[str, tuple[str, float]]:
@@ -127,11 +128,7 @@ def _read(path: Path, max_gap_s: float | None) -> _Record:
             f"{path}:{line}: gap of {steps[gaps[0]]:g} s in the time column (more than {limit:g} s)"
         )
     t = t - t[0]
-    channels = {
-        c: PchipInterpolator(t, v, extrapolate=True)
-        for c, v in values.items()
-        if c not in _REQUIRED
-    }
+    channels = {c: CubicSpline(t, v) for c, v in values.items() if c not in _REQUIRED}
     return _Record(
         duration_s=float(t[-1]), command=CubicSpline(t, values["theta_cmd"]), channels=channels
     )

@@ -236,7 +236,7 @@ class ManoeuvreProfile(_Synthetic):
     Stands in for the seed's unpublished recorded command (its Figure 2):
     between consecutive waypoints the angle follows a quintic smoothstep, so
     rate and acceleration are continuous and zero at each waypoint. The
-    default is 10 s of deflections up to 8 deg with five reversals.
+    default is 10 s of deflections up to 8 deg with four reversals.
     """
 
     type: Literal["manoeuvre"] = "manoeuvre"

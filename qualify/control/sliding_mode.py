@@ -1,0 +1,209 @@
+"""Sliding-mode torque control, with and without an adaptive fuzzy estimate (seed section 3.1).
+
+On the reduced model d2T_L = -a dT_L + b u - f (``qualify.control.nominal``),
+with e = T_L - T_r and the sliding variable s = de/dt + lambda e:
+
+    u = [a dT_L + f_hat + d2T_r - lambda de - K_d s - w sat(s / phi)] / b
+
+gives ds/dt = (f_hat - f) - K_d s - w sat(s / phi) (seed Eq. 12 with its sign
+of the switching term corrected). f_hat is the measurable part of f,
+
+    f_meas = (K_s / J) T_L + K_s (alpha_a + a omega_a)
+
+(torque sensor, actuator-side encoder speed and its filtered acceleration),
+plus, for the adaptive fuzzy controller, a fuzzy estimate theta^T xi(x) of
+what is left (friction, model error). With V = s^2 / 2 + |theta - theta*|^2
+/ (2 gamma) the adaptive law
+
+    d theta / dt = -gamma s xi(x)  (- gamma sigma theta with leakage)
+
+makes dV/dt = -K_d s^2 - w s sat(s / phi) - s e_f, negative once w exceeds
+the approximation error e_f outside the boundary layer. The weights are
+advanced by forward Euler at the control rate and projected onto
+|theta_i| <= bound. dT_L is measured as K_s (omega_m - omega_a) from the two
+encoders' speeds. The full derivation is in ``docs/control.md``.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, ClassVar, Literal
+
+import numpy as np
+from numba import njit
+from pydantic import Field
+
+from qualify.control.fuzzy import MAX_INPUTS, MAX_SETS, FuzzySystem, fuzzy_basis
+from qualify.control.interface import (
+    M_ACCEL_A,
+    M_OMEGA_A,
+    M_OMEGA_M,
+    M_TORQUE,
+    M_TORQUE_REF,
+    M_TORQUE_REF_ACCEL,
+    M_TORQUE_REF_RATE,
+    TorqueController,
+)
+from qualify.control.nominal import NominalRig
+from qualify.rig.loading_motor import clamp
+
+AFSMC_KIND = 1
+SMC_KIND = 2
+
+Positive = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
+NonNegative = Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
+
+(
+    _P_A,
+    _P_B,
+    _P_KS_OVER_J,
+    _P_KS,
+    _P_LAMBDA,
+    _P_KD,
+    _P_W,
+    _P_PHI,
+    _P_GAMMA_DT,
+    _P_LEAK_DT,
+    _P_BOUND,
+    _P_U_MAX,
+    _P_FUZZY,
+    _P_ADAPT,
+    _P_COMPENSATE,
+    _P_RULES,
+) = range(16)
+_P_LAYOUT = 16
+_SCRATCH = MAX_INPUTS * MAX_SETS
+DIAGNOSTICS = ("sliding_Nm_s", "fuzzy_estimate_Nm_s2", "measured_term_Nm_s2", "torque_error_Nm")
+
+
+class SlidingMode(TorqueController):
+    """Sliding-mode control with the measurable part of f compensated (no fuzzy term)."""
+
+    type: Literal["smc"] = "smc"
+    nominal: NominalRig = Field(default_factory=NominalRig)
+    lambda_1_per_s: Positive = Field(500.0, description="Sliding-surface slope lambda [1/s].")
+    K_d_1_per_s: Positive = Field(1000.0, description="Reaching gain K_d [1/s].")
+    switching_gain_Nm_s2: NonNegative = Field(2.0e4, description="Switching gain w [Nm/s^2].")
+    boundary_layer_Nm_s: Positive = Field(
+        50.0, description="Boundary layer phi of sat(s/phi) [Nm/s]; inside it the law is linear."
+    )
+    compensate_measured: bool = Field(
+        True, description="Feed the measurable part of f forward (off: the seed's plain law)."
+    )
+    output_limit_V: Positive = Field(30.0, description="Clamp on u [V] (k_u u = 300 V).")
+
+    kind: ClassVar[int] = SMC_KIND
+    diagnostics: ClassVar[tuple[str, ...]] = DIAGNOSTICS
+
+    def _base_parameters(self) -> list[float]:
+        n = self.nominal
+        return [
+            n.a,
+            n.b,
+            n.stiffness_Nm_per_rad / n.inertia_kg_m2,
+            n.stiffness_Nm_per_rad,
+            self.lambda_1_per_s,
+            self.K_d_1_per_s,
+            self.switching_gain_Nm_s2,
+            self.boundary_layer_Nm_s,
+        ]
+
+    def parameters(self, control_period_s: float) -> np.ndarray:
+        """Flat parameter vector of the compiled law (no fuzzy term)."""
+        tail = [0.0, 0.0, 0.0, self.output_limit_V, 0.0, 0.0, float(self.compensate_measured), 0.0]
+        return np.array([*self._base_parameters(), *tail, 0.0])
+
+
+class AdaptiveFuzzySlidingMode(SlidingMode):
+    """The seed's adaptive fuzzy sliding-mode controller (AFSMC), signs corrected.
+
+    The adaptation gain is scaled to the size of what it learns: the unknown
+    part of f is (K_s/J) T_f ~ 6e4 Nm/s^2 here (f itself reaches ~1e6), and
+    |s| in tracking is tens of Nm/s, so to move an estimate by its own size
+    within ~10 ms the gain must be of order 6e4 / (0.01 x 10) ~ 1e6 1/s^2,
+    ten orders above the seed's 1e-4.
+    """
+
+    type: Literal["afsmc"] = "afsmc"
+    fuzzy: FuzzySystem = Field(default_factory=FuzzySystem)
+    adaptation_gain_1_per_s2: NonNegative = Field(
+        2.0e6, description="gamma of d theta/dt = -gamma s xi [1/s^2]."
+    )
+    adaptation: bool = Field(True, description="False freezes the weights at 0 (ablation).")
+    leakage_1_per_s: NonNegative = Field(0.0, description="sigma-modification leakage [1/s].")
+    weight_bound_Nm_s2: Positive = Field(
+        5.0e5, description="Projection bound on each fuzzy weight [Nm/s^2]."
+    )
+
+    kind: ClassVar[int] = AFSMC_KIND
+
+    def parameters(self, control_period_s: float) -> np.ndarray:
+        """Flat parameter vector of the compiled law, the fuzzy layout appended."""
+        tail = [
+            self.adaptation_gain_1_per_s2 * control_period_s,
+            self.leakage_1_per_s * self.adaptation_gain_1_per_s2 * control_period_s,
+            self.weight_bound_Nm_s2,
+            self.output_limit_V,
+            1.0,
+            float(self.adaptation),
+            float(self.compensate_measured),
+            float(self.fuzzy.rules),
+        ]
+        return np.concatenate([self._base_parameters(), tail, self.fuzzy.layout()])
+
+    def initial_state(self) -> np.ndarray:
+        """Fuzzy weights (zero), the basis, and scratch memberships."""
+        return np.zeros(2 * self.fuzzy.rules + _SCRATCH)
+
+
+@njit(cache=True)
+def sliding_mode_step(
+    params: np.ndarray, state: np.ndarray, measurement: np.ndarray, diagnostics: np.ndarray
+) -> float:
+    """One sample of (adaptive fuzzy) sliding-mode control; returns u [V]."""
+    a, b = params[_P_A], params[_P_B]
+    K_s = params[_P_KS]
+    lam = params[_P_LAMBDA]
+    torque = measurement[M_TORQUE]
+    omega_a = measurement[M_OMEGA_A]
+    torque_rate = K_s * (measurement[M_OMEGA_M] - omega_a)
+    e = torque - measurement[M_TORQUE_REF]
+    de = torque_rate - measurement[M_TORQUE_REF_RATE]
+    s = de + lam * e
+
+    f_measured = 0.0
+    if params[_P_COMPENSATE] > 0.0:
+        f_measured = params[_P_KS_OVER_J] * torque + K_s * (measurement[M_ACCEL_A] + a * omega_a)
+    f_fuzzy = 0.0
+    rules = int(params[_P_RULES])
+    if params[_P_FUZZY] > 0.0:
+        weights = state[:rules]
+        xi = state[rules : 2 * rules]
+        memberships = state[2 * rules : 2 * rules + _SCRATCH].reshape((MAX_INPUTS, MAX_SETS))
+        fuzzy_basis(params[_P_LAYOUT:], measurement, e, s, memberships, xi)
+        for r in range(rules):
+            f_fuzzy += weights[r] * xi[r]
+
+    sat = clamp(s / params[_P_PHI], 1.0)
+    u = (
+        a * torque_rate
+        + f_measured
+        + f_fuzzy
+        + measurement[M_TORQUE_REF_ACCEL]
+        - lam * de
+        - params[_P_KD] * s
+        - params[_P_W] * sat
+    ) / b
+    u = clamp(u, params[_P_U_MAX])
+
+    if params[_P_FUZZY] > 0.0 and params[_P_ADAPT] > 0.0:
+        gamma_dt, leak_dt, bound = params[_P_GAMMA_DT], params[_P_LEAK_DT], params[_P_BOUND]
+        weights = state[:rules]
+        xi = state[rules : 2 * rules]
+        for r in range(rules):
+            weights[r] = clamp(weights[r] - gamma_dt * s * xi[r] - leak_dt * weights[r], bound)
+
+    diagnostics[0] = s
+    diagnostics[1] = f_fuzzy
+    diagnostics[2] = f_measured
+    diagnostics[3] = e
+    return u

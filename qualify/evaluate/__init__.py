@@ -1,0 +1,1 @@
+"""Metrics on a run's signal table: tracking, surplus torque, frequency response."""

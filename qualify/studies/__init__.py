@@ -1,0 +1,1 @@
+"""Studies that turn the seed's qualitative results into numbers."""

@@ -1,0 +1,100 @@
+"""The seed's case study in numbers: the targets of the torque and position loops."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from qualify.control import AdaptiveFuzzySlidingMode, OpenLoop
+from qualify.control.nominal import NominalRig
+from qualify.studies.case_study import (
+    COMPARED,
+    CONTROLLERS,
+    POSITION_MAX_LIMIT_DEG,
+    POSITION_RMS_LIMIT_DEG,
+    double_ten_bandwidth_Hz,
+    run_case_study,
+    surplus_peak_Nm,
+    tracking_row,
+)
+
+
+@pytest.fixture(scope="module")
+def runs():
+    return {name: run_case_study(controller) for name, controller in CONTROLLERS.items()}
+
+
+@pytest.fixture(scope="module")
+def rows(runs):
+    return {name: tracking_row(name, result) for name, result in runs.items()}
+
+
+def test_afsmc_torque_tracking_meets_its_targets(rows) -> None:
+    afsmc = rows["AFSMC"]
+    assert afsmc.torque_rms_pct <= 1.0
+    assert afsmc.torque_max_pct <= 3.0
+
+
+def test_actuator_tracks_its_command_under_the_load(rows) -> None:
+    for row in rows.values():
+        assert row.position_rms_deg <= POSITION_RMS_LIMIT_DEG, row
+        assert row.position_max_deg <= POSITION_MAX_LIMIT_DEG, row
+
+
+def test_adaptation_lowers_the_error_by_at_least_80_percent(rows) -> None:
+    frozen, adaptive = rows["AFSMC, adaptation frozen"], rows["AFSMC"]
+    assert adaptive.torque_rms_pct <= 0.2 * frozen.torque_rms_pct
+
+
+def test_fuzzy_estimate_converges_to_the_unknown_part_of_f(runs) -> None:
+    """The fuzzy term learns what the measured part of f leaves out (friction, filter lag)."""
+    sig = runs["AFSMC"].signals
+    n = NominalRig()
+    K_s, J = n.stiffness_Nm_per_rad, n.inertia_kg_m2
+    accel = np.gradient(sig.omega_a_rad_s.to_numpy(), sig.time_s.to_numpy())
+    f_true = (K_s / J) * (sig.torque_load_Nm + sig.friction_Nm) + K_s * (
+        accel + n.a * sig.omega_a_rad_s
+    )
+    unknown = f_true - sig.ctrl_measured_term_Nm_s2
+    mismatch = sig.ctrl_fuzzy_estimate_Nm_s2 - unknown
+
+    def relative(lo: float, hi: float) -> float:
+        window = (sig.time_s >= lo) & (sig.time_s < hi)
+        return float(np.sqrt(np.mean(mismatch[window] ** 2) / np.mean(unknown[window] ** 2)))
+
+    assert relative(0.8, 0.9) > 0.3  # first motion: not learnt yet
+    assert relative(5.0, 10.0) < 0.05  # later: within 5 %
+    late = sig.time_s >= 5.0
+    assert np.corrcoef(sig.ctrl_fuzzy_estimate_Nm_s2[late], unknown[late])[0, 1] > 0.99
+
+
+def test_controllers_side_by_side(rows) -> None:
+    afsmc = rows["AFSMC"].torque_rms_pct
+    for name in COMPARED[1:]:
+        assert afsmc < rows[name].torque_rms_pct, name
+
+
+def test_the_seeds_gains_do_not_work_on_this_rig() -> None:
+    """lambda K_d = 150 against K_s/J = 23750, and a learning rate of 1e-4: why we retuned."""
+    seed_gains = AdaptiveFuzzySlidingMode(
+        lambda_1_per_s=15,
+        K_d_1_per_s=10,
+        switching_gain_Nm_s2=1.5,
+        boundary_layer_Nm_s=1.0,
+        adaptation_gain_1_per_s2=1e-4,
+    )
+    assert tracking_row("seed", run_case_study(seed_gains)).torque_rms_pct > 10.0
+
+
+def test_afsmc_suppresses_the_surplus_torque() -> None:
+    uncompensated = surplus_peak_Nm(OpenLoop())
+    assert uncompensated > 5.0  # 5.1 Nm of back-emf and viscous drag plus 2.7 Nm friction
+    assert 1 - surplus_peak_Nm(CONTROLLERS["AFSMC"]) / uncompensated >= 0.95
+
+
+@pytest.mark.parametrize("moving", [False, True], ids=["locked", "moving"])
+def test_double_ten_bandwidths(moving: bool) -> None:
+    pid = double_ten_bandwidth_Hz(CONTROLLERS["PID + feedforward"], moving)
+    afsmc = double_ten_bandwidth_Hz(CONTROLLERS["AFSMC"], moving)
+    assert 10.0 <= pid <= 25.0  # the published range for PID + feedforward
+    assert afsmc >= 4 * pid
