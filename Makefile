@@ -14,6 +14,7 @@ $(STAMP): pyproject.toml
 
 qualify: $(STAMP)
 	$(VENV)/bin/qualify demo
+	$(VENV)/bin/qualify case-study
 
 test: $(STAMP)
 	$(PY) -m pytest
