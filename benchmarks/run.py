@@ -5,8 +5,8 @@ Writes ``bench/results.json`` and prints a table. Measured now:
 - ``cold_start_s``: a fresh interpreter importing qualify and running a short
   simulation, with the compiled kernel loaded from numba's on-disk cache;
 - ``single_run_rtf``: simulated seconds per wall second of one 10 s run of the
-  full coupled rig (actuator servo, LuGre friction on, 10 kHz control, open-loop
-  torque controller until the closed-loop ones exist), median of repeats.
+  full coupled rig: the seed's case study (actuator under test with its servo,
+  LuGre friction on, the AFSMC at 10 kHz, 10 Nm/deg load), median of repeats.
 """
 
 from __future__ import annotations
@@ -20,10 +20,10 @@ from pathlib import Path
 
 import numpy as np
 
-from qualify.cli import DEMO_PROFILE
-from qualify.control import OpenLoop
+from qualify.control import AdaptiveFuzzySlidingMode
 from qualify.rig import Rig
 from qualify.sim import Scenario, simulate
+from qualify.studies.case_study import case_study_scenario
 
 OUT = Path("bench/results.json")
 DURATION_S = 10.0
@@ -31,17 +31,17 @@ REPEATS = 7
 
 COLD_START = """
 import time; t = time.perf_counter()
-from qualify.cli import DEMO_PROFILE
-from qualify.control import OpenLoop
+from qualify.control import AdaptiveFuzzySlidingMode
 from qualify.rig import Rig
-from qualify.sim import Scenario, simulate
-simulate(Rig(), OpenLoop(), Scenario(0.01, profile=DEMO_PROFILE))
+from qualify.sim import simulate
+from qualify.studies.case_study import case_study_scenario
+simulate(Rig(), AdaptiveFuzzySlidingMode(), case_study_scenario())
 print(time.perf_counter() - t)
 """
 
 
 def cold_start_s() -> float:
-    """Seconds for a fresh process to import and run a short simulation (cache warm)."""
+    """Seconds for a fresh process to import and run one 10 s case-study run (cache warm)."""
     subprocess.run([sys.executable, "-c", COLD_START], check=True, capture_output=True)
     out = subprocess.run([sys.executable, "-c", COLD_START], check=True, capture_output=True)
     return float(out.stdout.decode().strip().splitlines()[-1])
@@ -49,9 +49,10 @@ def cold_start_s() -> float:
 
 def single_run_wall_s() -> list[float]:
     """Wall times of REPEATS full coupled 10 s runs."""
-    scenario = Scenario(DURATION_S, actuator="coupled", profile=DEMO_PROFILE)
-    controller = OpenLoop(amplitude_V=2.0, frequency_Hz=1.0)
-    simulate(Rig(), controller, Scenario(0.01, profile=DEMO_PROFILE))
+    scenario = case_study_scenario()
+    controller = AdaptiveFuzzySlidingMode()
+    warm_up = Scenario(0.01, profile=scenario.profile, load=scenario.load)
+    simulate(Rig(), controller, warm_up)
     times = []
     for _ in range(REPEATS):
         start = time.perf_counter()
@@ -77,7 +78,7 @@ def main() -> None:
     print(f"{'benchmark':<34} {'value':>12}")
     print(f"{'one 10 s coupled run, wall [s]':<34} {median:>12.4f}")
     print(f"{'real-time factor [sim s / wall s]':<34} {results['single_run_rtf']:>12.1f}")
-    print(f"{'cold start, cached compile [s]':<34} {cold:>12.3f}")
+    print(f"{'cold start + one run, cached [s]':<34} {cold:>12.3f}")
     print(f"written to {OUT}")
 
 

@@ -44,6 +44,14 @@ def test_fuzzy_basis_is_a_normalised_product_of_gaussians() -> None:
     assert np.allclose(xi, np.outer(nu / nu.sum(), mu / mu.sum()).ravel(), atol=1e-14)
 
 
+def test_fuzzy_set_width_is_configurable() -> None:
+    narrow = FuzzySystem(
+        inputs=[FuzzyInput(signal="omega_m", minimum=-1, maximum=1, sets=3, width_factor=0.5)]
+    )
+    xi = _basis(narrow, 0.5, 0.0)  # half-way between the centres 0 and 1, sigma = 0.5
+    assert xi[1] == pytest.approx(xi[2]) and xi[1] / xi[0] == pytest.approx(np.exp(-0.5 * (1 - 9)))
+
+
 def test_fuzzy_input_ranges_are_validated() -> None:
     with pytest.raises(ValueError, match="must exceed minimum"):
         FuzzyInput(signal="omega_m", minimum=1.0, maximum=-1.0)

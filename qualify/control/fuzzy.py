@@ -1,7 +1,8 @@
 """Fuzzy basis functions: Gaussian sets, product inference, centre-average defuzzification.
 
 With inputs x_1..x_m, each partitioned by n_i Gaussian sets
-mu_ij(x) = exp(-((x - c_ij) / sigma_i)^2 / 2) with evenly spaced centres,
+mu_ij(x) = exp(-((x - c_ij) / sigma_i)^2 / 2) with centres evenly spaced
+over the input's range and a width sigma_i of ``width_factor`` spacings,
 the rule r = (j_1, ..., j_m) fires with strength prod_i mu_ij_i(x_i), and the
 normalised basis functions are
 
@@ -37,7 +38,7 @@ INPUT_CODES = {
 }
 MAX_INPUTS = 3
 MAX_SETS = 15
-FIELDS_PER_INPUT = 4  # code, first centre, spacing, number of sets
+FIELDS_PER_INPUT = 5  # code, first centre, spacing, number of sets, width
 
 
 class FuzzyInput(BaseModel):
@@ -51,6 +52,9 @@ class FuzzyInput(BaseModel):
     minimum: Annotated[float, Field(allow_inf_nan=False)]
     maximum: Annotated[float, Field(allow_inf_nan=False)]
     sets: Annotated[int, Field(ge=2, le=MAX_SETS)] = 7
+    width_factor: Annotated[float, Field(gt=0.0, le=10.0)] = Field(
+        1.0, description="Gaussian width sigma in units of the centre spacing."
+    )
 
     @model_validator(mode="after")
     def _ordered(self) -> FuzzyInput:
@@ -60,7 +64,7 @@ class FuzzyInput(BaseModel):
 
 
 class FuzzySystem(BaseModel):
-    """Gaussian partitions of up to three inputs; a set's width equals the centre spacing."""
+    """Gaussian partitions of up to three inputs (centres evenly spaced over each range)."""
 
     model_config = ConfigDict(extra="forbid", frozen=True)
 
@@ -79,11 +83,12 @@ class FuzzySystem(BaseModel):
         return math.prod(i.sets for i in self.inputs)
 
     def layout(self) -> np.ndarray:
-        """Flat description the compiled code reads: n, then (code, c0, spacing, sets) each."""
+        """Flat description the compiled code reads: n, then (code, c0, spacing, sets, sigma)."""
         out = [float(len(self.inputs))]
         for i in self.inputs:
             spacing = (i.maximum - i.minimum) / (i.sets - 1)
-            out += [float(INPUT_CODES[i.signal]), i.minimum, spacing, float(i.sets)]
+            sigma = i.width_factor * spacing
+            out += [float(INPUT_CODES[i.signal]), i.minimum, spacing, float(i.sets), sigma]
         return np.array(out)
 
 
@@ -111,9 +116,10 @@ def fuzzy_basis(
         else:
             x = measurement[code]
         c0, spacing, sets = layout[base + 1], layout[base + 2], int(layout[base + 3])
+        sigma = layout[base + 4]
         total = 0.0
         for j in range(sets):
-            d = (x - (c0 + j * spacing)) / spacing
+            d = (x - (c0 + j * spacing)) / sigma
             exponent = 0.5 * d * d
             mu = math.exp(-exponent) if exponent < 700.0 else 0.0
             memberships[i, j] = mu
@@ -125,11 +131,18 @@ def fuzzy_basis(
             for j in range(sets):
                 memberships[i, j] = 0.0
             memberships[i, 0 if x < c0 else sets - 1] = 1.0
-    for r in range(xi.shape[0]):
-        value = 1.0
-        rest = r
-        for i in range(n_inputs):
-            sets = int(layout[1 + FIELDS_PER_INPUT * i + 3])
-            value *= memberships[i, rest % sets]
-            rest //= sets
-        xi[r] = value
+    # rules are ordered with the first input varying fastest; absent inputs have one set
+    n1 = int(layout[1 + 3])
+    n2 = int(layout[1 + FIELDS_PER_INPUT + 3]) if n_inputs > 1 else 1
+    n3 = int(layout[1 + 2 * FIELDS_PER_INPUT + 3]) if n_inputs > 2 else 1
+    if n_inputs < 2:
+        memberships[1, 0] = 1.0
+    if n_inputs < 3:
+        memberships[2, 0] = 1.0
+    r = 0
+    for j3 in range(n3):
+        for j2 in range(n2):
+            outer = memberships[1, j2] * memberships[2, j3]
+            for j1 in range(n1):
+                xi[r] = memberships[0, j1] * outer
+                r += 1
