@@ -20,9 +20,10 @@ from typing import Annotated, Literal
 
 import numpy as np
 from numba import njit
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import Field, model_validator
 
 from qualify.control.interface import M_OMEGA_A, M_OMEGA_M, M_THETA_A, M_TORQUE, M_TORQUE_REF
+from qualify.fields import Finite, StrictModel
 
 # input codes >= 0 are measurement indices; these two are computed by the controller
 INPUT_TORQUE_ERROR = -1
@@ -41,16 +42,14 @@ MAX_SETS = 15
 FIELDS_PER_INPUT = 5  # code, first centre, spacing, number of sets, width
 
 
-class FuzzyInput(BaseModel):
+class FuzzyInput(StrictModel):
     """One input of the fuzzy system: which signal, its range (SI units of that signal), sets."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
 
     signal: Literal[
         "omega_m", "omega_a", "theta_a", "torque", "torque_ref", "torque_error", "sliding"
     ]
-    minimum: Annotated[float, Field(allow_inf_nan=False)]
-    maximum: Annotated[float, Field(allow_inf_nan=False)]
+    minimum: Finite
+    maximum: Finite
     sets: Annotated[int, Field(ge=2, le=MAX_SETS)] = 7
     width_factor: Annotated[float, Field(gt=0.0, le=10.0)] = Field(
         1.0, description="Gaussian width sigma in units of the centre spacing."
@@ -63,10 +62,8 @@ class FuzzyInput(BaseModel):
         return self
 
 
-class FuzzySystem(BaseModel):
+class FuzzySystem(StrictModel):
     """Gaussian partitions of up to three inputs (centres evenly spaced over each range)."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
 
     inputs: list[FuzzyInput] = Field(
         default_factory=lambda: [

@@ -16,7 +16,8 @@ from __future__ import annotations
 from typing import ClassVar
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict
+
+from qualify.fields import StrictModel
 
 # --- the measurement vector ---------------------------------------------------
 M_TIME = 0  # sample time [s]
@@ -33,15 +34,13 @@ M_ACCEL_A = 10  # actuator acceleration estimate [rad/s^2] (filtered difference 
 N_MEASUREMENTS = 11
 
 
-class TorqueController(BaseModel):
+class TorqueController(StrictModel):
     """Base of the loading motor's torque controllers (validated gains, SI units).
 
     Subclasses define ``kind`` (the number the compiled dispatcher switches on),
     ``diagnostics`` (names with units of the internals recorded every sample),
     :meth:`parameters` and :meth:`initial_state`.
     """
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
 
     kind: ClassVar[int]
     diagnostics: ClassVar[tuple[str, ...]] = ()

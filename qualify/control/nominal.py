@@ -12,23 +12,17 @@ dispersed) parameters. The reduced torque-loop model (seed Eq. 7, derived in
 
 from __future__ import annotations
 
-from typing import Annotated
-
-from pydantic import BaseModel, ConfigDict, Field
-
-Positive = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
+from qualify.fields import NonNegative, Positive, StrictModel
 
 
-class NominalRig(BaseModel):
+class NominalRig(StrictModel):
     """Nominal loading-motor and shaft parameters the controller is designed with."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True)
 
     inertia_kg_m2: Positive = 0.04
     resistance_ohm: Positive = 7.5
     torque_constant_Nm_per_A: Positive = 5.7325
     back_emf_constant_V_s_per_rad: Positive = 5.7325
-    viscous_damping_Nm_s_per_rad: Annotated[float, Field(ge=0.0)] = 0.244
+    viscous_damping_Nm_s_per_rad: NonNegative = 0.244
     stiffness_Nm_per_rad: Positive = 950.0
     amplifier_gain_V_per_V: Positive = 10.0
 

@@ -14,6 +14,7 @@ from numba import njit
 from pydantic import Field
 
 from qualify.control.interface import M_TIME, TorqueController
+from qualify.fields import Finite, NonNegative
 
 OPEN_LOOP_KIND = 0
 _P_AMPLITUDE, _P_OMEGA, _P_PHASE, _P_OFFSET = range(4)
@@ -23,10 +24,10 @@ class OpenLoop(TorqueController):
     """Amplifier input taken from a sine signal; all zero gives an uncompensated motor."""
 
     type: Literal["open_loop"] = "open_loop"
-    amplitude_V: float = Field(0.0, allow_inf_nan=False, description="Sine amplitude [V].")
-    frequency_Hz: float = Field(0.0, ge=0.0, allow_inf_nan=False, description="[Hz].")
-    phase_rad: float = Field(0.0, allow_inf_nan=False, description="Phase at t = 0 [rad].")
-    offset_V: float = Field(0.0, allow_inf_nan=False, description="Constant part [V].")
+    amplitude_V: Finite = Field(0.0, description="Sine amplitude [V].")
+    frequency_Hz: NonNegative = Field(0.0, description="Sine frequency [Hz].")
+    phase_rad: Finite = Field(0.0, description="Phase at t = 0 [rad].")
+    offset_V: Finite = Field(0.0, description="Constant part [V].")
 
     kind: ClassVar[int] = OPEN_LOOP_KIND
 

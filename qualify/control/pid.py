@@ -19,7 +19,7 @@ integrator stops while the output is clamped (anti-windup).
 
 from __future__ import annotations
 
-from typing import Annotated, ClassVar, Literal
+from typing import ClassVar, Literal
 
 import numpy as np
 from numba import njit
@@ -35,11 +35,10 @@ from qualify.control.interface import (
     TorqueController,
 )
 from qualify.control.nominal import NominalRig
+from qualify.fields import NonNegative, Positive
 from qualify.rig.loading_motor import clamp
 
 PID_FF_KIND = 3
-NonNegative = Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
-Positive = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
 
 (
     _P_KP,

@@ -26,7 +26,7 @@ encoders' speeds. The full derivation is in ``docs/control.md``.
 
 from __future__ import annotations
 
-from typing import Annotated, ClassVar, Literal
+from typing import ClassVar, Literal
 
 import numpy as np
 from numba import njit
@@ -44,13 +44,11 @@ from qualify.control.interface import (
     TorqueController,
 )
 from qualify.control.nominal import NominalRig
+from qualify.fields import NonNegative, Positive
 from qualify.rig.loading_motor import clamp
 
 AFSMC_KIND = 1
 SMC_KIND = 2
-
-Positive = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
-NonNegative = Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
 
 (
     _P_A,

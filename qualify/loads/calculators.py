@@ -30,24 +30,20 @@ from typing import Annotated, Literal
 
 import numpy as np
 import pandas as pd
-from pydantic import BaseModel, ConfigDict, Field, PrivateAttr
+from pydantic import Field, PrivateAttr
 from scipy.interpolate import RectBivariateSpline
 
 from qualify.errors import QualifyError
+from qualify.fields import Finite, NonNegative, Positive, StrictModel
 from qualify.loads.atmosphere import GAMMA, density, speed_of_sound, temperature_pressure
 from qualify.profiles.base import FlightConditions
 
 RAD_PER_DEG = math.pi / 180.0
-Finite = Annotated[float, Field(allow_inf_nan=False)]
 AngleSource = Literal["commanded", "measured"]
 
 
 class LoadError(QualifyError):
     """A load definition or its table file is invalid."""
-
-
-class _Model(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
 
 
 def dynamic_pressure(conditions: FlightConditions) -> np.ndarray:
@@ -65,11 +61,11 @@ def mach_number(conditions: FlightConditions) -> np.ndarray:
     return conditions.airspeed_m_s / speed_of_sound(conditions.altitude_m)
 
 
-class ProportionalLoad(_Model):
+class ProportionalLoad(StrictModel):
     """T_r = -C theta: a spring load opposing the deflection (C in Nm/deg, >= 0)."""
 
     type: Literal["proportional"] = "proportional"
-    gradient_Nm_per_deg: Annotated[float, Field(ge=0.0, allow_inf_nan=False)] = 10.0
+    gradient_Nm_per_deg: NonNegative = 10.0
     angle_source: AngleSource = "commanded"
 
     def linear_terms(self, conditions: FlightConditions) -> tuple[np.ndarray, np.ndarray]:
@@ -78,17 +74,17 @@ class ProportionalLoad(_Model):
         return np.zeros(n), np.full(n, -self.gradient_Nm_per_deg / RAD_PER_DEG)
 
 
-class FinGeometry(_Model):
+class FinGeometry(StrictModel):
     """Planform area, mean chord and hinge-line position of the fin."""
 
-    area_m2: Annotated[float, Field(gt=0.0, allow_inf_nan=False)] = 0.025
-    chord_m: Annotated[float, Field(gt=0.0, allow_inf_nan=False)] = 0.18
+    area_m2: Positive = 0.025
+    chord_m: Positive = 0.18
     hinge_position_frac: Annotated[float, Field(ge=0.0, le=1.0)] = Field(
         0.35, description="Hinge line from the leading edge, fraction of chord (table mode)."
     )
 
 
-class LinearHingeCoefficients(_Model):
+class LinearHingeCoefficients(StrictModel):
     """C_h = C_h0 + C_h,alpha alpha + C_h,delta delta, taken about the hinge line."""
 
     type: Literal["linear"] = "linear"
@@ -97,7 +93,7 @@ class LinearHingeCoefficients(_Model):
     C_h_delta_per_deg: Finite = -0.008
 
 
-class HingeTable(_Model):
+class HingeTable(StrictModel):
     """C_N and x_cp over Mach and local angle, from a CSV file (a full rectangular grid).
 
     Columns: ``mach``, ``local_angle_deg``, ``normal_force_coeff``,
@@ -155,7 +151,7 @@ def _read_table(
     )
 
 
-class HingeMomentLoad(_Model):
+class HingeMomentLoad(StrictModel):
     """The fin's aerodynamic hinge moment M_h = q S c C_h (see the module docstring)."""
 
     type: Literal["hinge_moment"] = "hinge_moment"

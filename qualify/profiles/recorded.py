@@ -34,8 +34,9 @@ from pydantic import Field, PrivateAttr
 from scipy.interpolate import CubicSpline
 
 from qualify.errors import QualifyError
+from qualify.fields import StrictModel
 from qualify.profiles.base import Command, FlightConditions
-from qualify.profiles.synthetic import ConstantFlight, _Model
+from qualify.profiles.synthetic import ConstantFlight
 
 _UNITS = {
     "time": {"s": 1.0, "ms": 1e-3},
@@ -134,7 +135,7 @@ def _read(path: Path, max_gap_s: float | None) -> _Record:
     )
 
 
-class RecordedProfile(_Model):
+class RecordedProfile(StrictModel):
     """A profile recorded in a CSV file (see the module docstring for the format)."""
 
     type: Literal["recorded"] = "recorded"

@@ -13,28 +13,22 @@ from collections.abc import Callable
 from typing import Annotated, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import Field, model_validator
 
+from qualify.fields import Finite, NonNegative, Positive, StrictModel
 from qualify.profiles.base import Command, FlightConditions
 
-Finite = Annotated[float, Field(allow_inf_nan=False)]
-PositiveFinite = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
-NonNegativeFinite = Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
 RAD = math.pi / 180.0
 DEFAULT_MACH = 0.8
 
 
-class _Model(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
-
-
-class ConstantFlight(_Model):
+class ConstantFlight(StrictModel):
     """Constant flight conditions: Mach number or air speed, altitude, angle of attack."""
 
-    mach: PositiveFinite | None = Field(
+    mach: Positive | None = Field(
         None, description=f"Mach number (default {DEFAULT_MACH} unless airspeed_m_s is given)."
     )
-    airspeed_m_s: PositiveFinite | None = Field(None, description="True air speed [m/s].")
+    airspeed_m_s: Positive | None = Field(None, description="True air speed [m/s].")
     altitude_m: Annotated[float, Field(ge=-500.0, le=32_000.0)] = Field(
         3000.0, description="Geopotential altitude [m], ISA 1976 valid to 32 km."
     )
@@ -64,8 +58,8 @@ class ConstantFlight(_Model):
         )
 
 
-class _Synthetic(_Model):
-    duration_s: PositiveFinite = Field(10.0, description="Profile length [s].")
+class _Synthetic(StrictModel):
+    duration_s: Positive = Field(10.0, description="Profile length [s].")
     flight: ConstantFlight = Field(default_factory=ConstantFlight)
 
     def conditions(self, t: np.ndarray) -> FlightConditions:
@@ -73,11 +67,11 @@ class _Synthetic(_Model):
         return self.flight.at(t)
 
 
-class SineComponent(_Model):
+class SineComponent(StrictModel):
     """One sinusoid: amplitude [deg], frequency [Hz], phase at t = 0 [deg]."""
 
     amplitude_deg: Finite
-    frequency_Hz: PositiveFinite
+    frequency_Hz: Positive
     phase_deg: Finite = 0.0
 
 
@@ -101,7 +95,7 @@ class SineProfile(_Synthetic):
 
     type: Literal["sine"] = "sine"
     amplitude_deg: Finite = 5.0
-    frequency_Hz: PositiveFinite = 2.0
+    frequency_Hz: Positive = 2.0
     phase_deg: Finite = 0.0
     offset_deg: Finite = 0.0
 
@@ -132,8 +126,8 @@ class ChirpProfile(_Synthetic):
 
     type: Literal["chirp"] = "chirp"
     amplitude_deg: Finite = 2.0
-    start_frequency_Hz: PositiveFinite = 0.5
-    end_frequency_Hz: PositiveFinite = 20.0
+    start_frequency_Hz: Positive = 0.5
+    end_frequency_Hz: Positive = 20.0
     sweep: Literal["linear", "log"] = "linear"
 
     def command(self, t: np.ndarray) -> Command:
@@ -160,7 +154,7 @@ class StepProfile(_Synthetic):
 
     type: Literal["step"] = "step"
     amplitude_deg: Finite = 2.0
-    step_time_s: NonNegativeFinite = 0.1
+    step_time_s: NonNegative = 0.1
     initial_deg: Finite = 0.0
 
     def command(self, t: np.ndarray) -> Command:
@@ -174,7 +168,7 @@ class StepSequenceProfile(_Synthetic):
 
     type: Literal["steps"] = "steps"
     levels_deg: list[Finite] = Field(min_length=1)
-    dwell_s: PositiveFinite = 1.0
+    dwell_s: Positive = 1.0
 
     def command(self, t: np.ndarray) -> Command:
         """Angle (SI); rate and acceleration zero."""
@@ -188,9 +182,9 @@ class TrapezoidProfile(_Synthetic):
 
     type: Literal["trapezoid"] = "trapezoid"
     amplitude_deg: Finite = 5.0
-    start_s: NonNegativeFinite = 0.5
-    ramp_s: PositiveFinite = 0.5
-    hold_s: NonNegativeFinite = 2.0
+    start_s: NonNegative = 0.5
+    ramp_s: Positive = 0.5
+    hold_s: NonNegative = 2.0
 
     def command(self, t: np.ndarray) -> Command:
         """Angle and rate (SI); acceleration zero (corners not differentiated)."""
@@ -207,10 +201,10 @@ class TrapezoidProfile(_Synthetic):
         return angle, rate, np.zeros_like(angle)
 
 
-class Waypoint(_Model):
+class Waypoint(StrictModel):
     """The command reaches angle_deg at time_s."""
 
-    time_s: NonNegativeFinite
+    time_s: NonNegative
     angle_deg: Finite
 
 

@@ -19,16 +19,10 @@ from typing import Annotated, Any
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
 from qualify.errors import ParameterError
-
-Positive = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
-NonNegative = Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
+from qualify.fields import NonNegative, Positive, StrictModel
 
 
-class _Params(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True, validate_default=True)
-
-
-class CurrentLoop(_Params):
+class CurrentLoop(StrictModel):
     """Optional inner PI loop on the loading motor's q-axis current.
 
     With it enabled the amplifier input ``u`` (V) is a current command
@@ -48,7 +42,7 @@ class CurrentLoop(_Params):
     )
 
 
-class LoadingMotor(_Params):
+class LoadingMotor(StrictModel):
     """PMSM loading motor with its drive, in the power-invariant d-q frame (k_t = k_b)."""
 
     resistance_ohm: Positive = Field(7.5, description="Stator resistance R [ohm] (seed).")
@@ -76,7 +70,7 @@ class LoadingMotor(_Params):
     current_loop: CurrentLoop = Field(default_factory=CurrentLoop)
 
 
-class Shaft(_Params):
+class Shaft(StrictModel):
     """The shaft and torque sensor joining loading motor and actuator (seed Eq. 2)."""
 
     stiffness_Nm_per_rad: NonNegative = Field(
@@ -85,7 +79,7 @@ class Shaft(_Params):
     )
 
 
-class Sensors(_Params):
+class Sensors(StrictModel):
     """What the rig's controller measures, with optional imperfections (seeded)."""
 
     torque_noise_std_Nm: NonNegative = Field(0.0, description="White noise on T_L [Nm].")
@@ -105,7 +99,7 @@ class Sensors(_Params):
     )
 
 
-class LuGreFriction(_Params):
+class LuGreFriction(StrictModel):
     """LuGre friction on the loading motor (Canudas de Wit et al. 1995; seed Eq. 8)."""
 
     enabled: bool = Field(True, description="Switch friction on or off.")
@@ -127,7 +121,7 @@ class LuGreFriction(_Params):
         return self
 
 
-class BldcMotor(_Params):
+class BldcMotor(StrictModel):
     """The actuator's BLDC motor as its equivalent DC machine (assumed values)."""
 
     resistance_ohm: Positive = Field(0.3, description="Line-to-line resistance R_a [ohm].")
@@ -137,7 +131,7 @@ class BldcMotor(_Params):
     rotor_inertia_kg_m2: Positive = Field(1e-5, description="Rotor inertia [kg m^2].")
 
 
-class Servo(_Params):
+class Servo(StrictModel):
     """The actuator's digital position autopilot: a P-PI cascade with an inner current loop.
 
     Position P (optional I) gives a rate command, clamped by the rate limit; a
@@ -159,7 +153,7 @@ class Servo(_Params):
     current_ki_V_per_A_s: NonNegative = Field(942.0, description="Current integral gain.")
 
 
-class ActuatorUnderTest(_Params):
+class ActuatorUnderTest(StrictModel):
     """A fin electromechanical actuator: BLDC motor, gearbox, output shaft and servo.
 
     The seed gives no values; these are a plausible tactical-missile fin EMA
@@ -195,7 +189,7 @@ class ActuatorUnderTest(_Params):
         return self.supply_voltage_V / (self.motor.back_emf_constant_V_s_per_rad * self.gear_ratio)
 
 
-class Rig(_Params):
+class Rig(StrictModel):
     """The whole simulated rig: loading motor, shaft and sensors, friction, actuator."""
 
     loading_motor: LoadingMotor = Field(default_factory=LoadingMotor)
