@@ -1,29 +1,35 @@
 """The ``qualify`` command line.
 
-Until the campaign runner exists, ``qualify demo`` runs one demonstration of
-the coupled rig and prints its key numbers. User mistakes are reported as one
-clear message on stderr with exit status 2, never as a traceback.
+    qualify run CAMPAIGN.yaml... [--out DIR] [--jobs N] [--resume]
+    qualify validate CAMPAIGN.yaml...
+    qualify judge DIR [--campaign FILE]
+    qualify schema
+    qualify list
+    qualify demo | case-study
+
+Exit status: 0 all pass, 1 a criterion failed or a run errored, 2 invalid
+input or usage. User mistakes are one clear message on stderr, never a
+traceback.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import os
 import sys
-import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 
 from qualify import __version__
-from qualify.control import OpenLoop
 from qualify.errors import QualifyError
 from qualify.profiles import MultiSineProfile, SineComponent
-from qualify.rig import Rig
-from qualify.sim import Scenario, SimulationResult, simulate
-from qualify.units import DEG_PER_RAD
+
+EXIT_PASS, EXIT_FAIL, EXIT_INVALID = 0, 1, 2
+SHIPPED = Path(__file__).resolve().parent.parent / "campaigns"
 
 # A smooth deflection history with reversals: 6 deg at 0.7 Hz plus 2 deg at 3.1 Hz.
 DEMO_PROFILE = MultiSineProfile(
@@ -34,78 +40,178 @@ DEMO_PROFILE = MultiSineProfile(
 )
 
 
-def run_demo(duration_s: float) -> tuple[SimulationResult, float]:
-    """The coupled rig, actuator following ``DEMO_PROFILE``, loading motor uncompensated."""
-    scenario = Scenario(duration_s=duration_s, actuator="coupled", profile=DEMO_PROFILE)
+def _demo(args: argparse.Namespace) -> int:
+    from qualify.control import OpenLoop
+    from qualify.rig import Rig
+    from qualify.sim import Scenario, simulate
+    from qualify.units import DEG_PER_RAD
+
+    scenario = Scenario(duration_s=args.duration_s, actuator="coupled", profile=DEMO_PROFILE)
     simulate(Rig(), OpenLoop(), Scenario(duration_s=0.01, profile=DEMO_PROFILE))  # warm-up
     start = time.perf_counter()
     result = simulate(Rig(), OpenLoop(), scenario)
-    return result, time.perf_counter() - start
-
-
-def _print_demo(result: SimulationResult, wall_s: float, duration_s: float) -> None:
-    sig = result.signals
+    wall = time.perf_counter() - start
+    sig, energy = result.signals, result.energy
     error_deg = (sig.theta_a_rad - sig.theta_cmd_rad) * DEG_PER_RAD
-    energy = result.energy
     rows = [
-        ("simulated time", f"{duration_s:g} s at {1 / result.control_period_s:g} Hz control"),
+        ("simulated time", f"{args.duration_s:g} s at {1 / result.control_period_s:g} Hz control"),
         ("integration", f"RK4, {result.substeps} substep(s), h = {result.step_s * 1e6:g} us"),
-        ("wall time", f"{wall_s:.3f} s ({duration_s / wall_s:.0f}x real time)"),
+        ("wall time", f"{wall:.3f} s ({args.duration_s / wall:.0f}x real time)"),
         ("surplus torque, peak", f"{sig.torque_load_Nm.abs().max():.2f} Nm (controller output 0)"),
         ("friction, peak", f"{sig.friction_Nm.abs().max():.2f} Nm"),
         ("position error, RMS", f"{math.sqrt(np.mean(error_deg**2)):.3f} deg"),
         ("position error, max", f"{error_deg.abs().max():.3f} deg"),
-        ("actuator current, peak", f"{sig.i_a_A.abs().max():.2f} A"),
-        ("energy in", f"{energy.electrical_in_J:.2f} J"),
         ("energy balance residual", f"{energy.residual_J / energy.electrical_in_J:.1e} of input"),
     ]
     print("qualify demo: uncompensated loading motor on the coupled rig (seed parameters)")
     width = max(len(name) for name, _ in rows)
     for name, value in rows:
         print(f"  {name:<{width}}  {value}")
+    return EXIT_PASS
 
 
-def _write_csv_atomically(result: SimulationResult, path: Path) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", newline="") as handle:
-            result.signals.to_csv(handle, index=False)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+def _case_study(args: argparse.Namespace) -> int:
+    from qualify.studies.case_study import case_study_report
+
+    print(case_study_report())
+    return EXIT_PASS
+
+
+def _load_all(paths: list[Path]):
+    from qualify.campaign.expand import expand
+    from qualify.campaign.loader import load_campaign
+
+    loaded = []
+    for path in paths:
+        campaign = load_campaign(path)
+        loaded.append((campaign, expand(campaign)))
+    names = [c.campaign.campaign.name for c, _ in loaded]
+    for name in names:
+        if names.count(name) > 1:
+            raise QualifyError(f"two campaigns are named {name!r}: their outputs would collide")
+    return loaded
+
+
+def _validate(args: argparse.Namespace) -> int:
+    for campaign, specs in _load_all(args.campaigns):
+        print(f"{campaign.path}: ok, {len(specs)} run(s)")
+    return EXIT_PASS
+
+
+def _run(args: argparse.Namespace) -> int:
+    from qualify.run.executor import run_campaign
+
+    campaigns = _load_all(args.campaigns)  # everything is validated before anything runs
+    jobs = args.jobs or os.cpu_count() or 1
+    status = EXIT_PASS
+    for loaded, specs in campaigns:
+        start = time.perf_counter()
+        outcome = run_campaign(
+            loaded,
+            specs,
+            args.out,
+            jobs=jobs,
+            resume=args.resume,
+            progress=not args.no_progress and sys.stderr.isatty(),
+        )
+        counts = outcome.counts
+        resumed = f", {outcome.skipped} resumed" if outcome.skipped else ""
+        tally = f"{counts['pass']} pass, {counts['fail']} fail, {counts['error']} error{resumed}"
+        elapsed = time.perf_counter() - start
+        verdict = outcome.verdict.upper()
+        print(f"{outcome.name}: {verdict} ({tally}; {elapsed:.1f} s) -> {outcome.folder}")
+        if outcome.verdict != "pass":
+            status = EXIT_FAIL
+    return EXIT_PASS if args.exit_zero else status
+
+
+def _judge(args: argparse.Namespace) -> int:
+    from qualify.run.judge import judge_folder
+
+    changed, verdict = judge_folder(args.folder, args.campaign)
+    for line in changed:
+        print(line)
+    print(f"{args.folder}: {verdict.upper()} ({len(changed)} verdict(s) changed)")
+    return EXIT_PASS if verdict == "pass" else EXIT_FAIL
+
+
+def _schema(args: argparse.Namespace) -> int:
+    if args.markdown:
+        from qualify.campaign.reference import render_reference
+
+        print(render_reference(), end="")
+        return EXIT_PASS
+    from qualify.campaign.schema import Campaign
+
+    print(json.dumps(Campaign.model_json_schema(by_alias=True), indent=2))
+    return EXIT_PASS
+
+
+def _list(args: argparse.Namespace) -> int:
+    from ruamel.yaml import YAML
+
+    for path in sorted(SHIPPED.glob("*.yaml")):
+        document = YAML(typ="safe").load(path.read_text()) or {}
+        description = " ".join(str((document.get("campaign") or {}).get("description", "")).split())
+        print(f"{path.relative_to(SHIPPED.parent)}: {description}")
+    return EXIT_PASS
 
 
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="qualify", description=__doc__.splitlines()[0])
     parser.add_argument("--version", action="version", version=f"qualify {__version__}")
     commands = parser.add_subparsers(dest="command", required=True)
-    demo = commands.add_parser("demo", help="run one demonstration simulation of the rig")
+
+    run = commands.add_parser("run", help="run campaigns and write their results")
+    run.add_argument("campaigns", nargs="+", type=Path, metavar="CAMPAIGN.yaml")
+    run.add_argument("--out", type=Path, default=Path("reports"), help="output folder (reports/)")
+    run.add_argument("--jobs", type=int, default=None, help="worker processes (all cores)")
+    run.add_argument("--resume", action="store_true", help="keep finished runs, do the rest")
+    run.add_argument("--no-progress", action="store_true", help="no progress bar")
+    run.add_argument(
+        "--exit-zero",
+        action="store_true",
+        help="exit 0 when every campaign ran, whatever the verdicts",
+    )
+    run.set_defaults(handler=_run)
+
+    validate = commands.add_parser("validate", help="check campaign files without running")
+    validate.add_argument("campaigns", nargs="+", type=Path, metavar="CAMPAIGN.yaml")
+    validate.set_defaults(handler=_validate)
+
+    judge = commands.add_parser("judge", help="re-evaluate stored runs against the criteria")
+    judge.add_argument("folder", type=Path, metavar="DIR", help="<out>/<campaign>")
+    judge.add_argument("--campaign", type=Path, help="campaign file (default: the one recorded)")
+    judge.set_defaults(handler=_judge)
+
+    schema = commands.add_parser("schema", help="print the campaign JSON Schema")
+    schema.add_argument("--markdown", action="store_true", help="the authoring reference instead")
+    schema.set_defaults(handler=_schema)
+    commands.add_parser("list", help="list the shipped campaigns").set_defaults(handler=_list)
+
+    demo = commands.add_parser("demo", help="one demonstration simulation of the rig")
     demo.add_argument("--duration-s", type=float, default=10.0, help="simulated time [s]")
-    demo.add_argument("--signals", type=Path, help="write the signal table to this CSV file")
-    commands.add_parser("case-study", help="the seed's case study in numbers (about a minute)")
+    demo.set_defaults(handler=_demo)
+    commands.add_parser("case-study", help="the seed's case study in numbers").set_defaults(
+        handler=_case_study
+    )
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``qualify`` command."""
     args = _parser().parse_args(argv)
+    if getattr(args, "jobs", None) is not None and args.jobs < 1:
+        print("qualify: error: --jobs: expected a whole number >= 1", file=sys.stderr)
+        return EXIT_INVALID
     try:
-        if args.command == "demo":
-            result, wall_s = run_demo(args.duration_s)
-            _print_demo(result, wall_s, args.duration_s)
-            if args.signals:
-                _write_csv_atomically(result, args.signals)
-                print(f"  signals written to {args.signals}")
-        elif args.command == "case-study":
-            from qualify.studies.case_study import case_study_report
-
-            print(case_study_report())
+        return args.handler(args)
     except QualifyError as exc:
         print(f"qualify: error: {exc}", file=sys.stderr)
         return exc.exit_status
-    return 0
+    except KeyboardInterrupt:
+        print("qualify: interrupted; finished runs are kept (use --resume)", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

@@ -1,0 +1,1 @@
+"""Campaigns: YAML authoring, validation, and expansion into runs."""

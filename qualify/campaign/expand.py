@@ -1,0 +1,255 @@
+"""Expand a campaign into run specifications: the matrix, then Monte Carlo draws.
+
+A run specification is plain JSON data holding everything one run needs
+(resolved rig, controller, load, profile, criteria, seed), so a worker process
+can execute it alone and the same specification always gives the same
+numbers. Order and seeds depend only on the campaign, never on how many
+workers run it.
+
+Matrix order: profile x load x controller x parameter axes in file order.
+Monte Carlo: for matrix point p and draw i, the random generator is
+PCG64(SeedSequence([seed, p, i])); dispersions are drawn in sorted path order,
+then the run's noise seed.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import json
+import re
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from pydantic import TypeAdapter, ValidationError
+
+from qualify.campaign.loader import CampaignError, LoadedCampaign
+from qualify.campaign.schema import (
+    SELECTOR_AXES,
+    ControllerSpec,
+    Dispersion,
+    LoadSpec,
+    ProfileSpec,
+    SineTorqueReference,
+)
+from qualify.errors import ParameterError
+from qualify.rig import Rig
+
+_ADAPTERS = {
+    "controller": TypeAdapter(ControllerSpec),
+    "load": TypeAdapter(LoadSpec),
+    "profile": TypeAdapter(ProfileSpec),
+    "torque_reference": TypeAdapter(SineTorqueReference),
+}
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """Everything one run needs, as JSON-ready data."""
+
+    id: str
+    index: int
+    seed: int
+    parameters: dict[str, Any]  # what distinguishes this run: matrix choices and draws
+    data: dict[str, Any]  # actuator, simulation, rig, controller, load, profile, ...
+    inputs_sha256: str  # of data and the contents of every file it reads
+
+
+def _file_digest(path: str) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def _files_of(data: dict[str, Any]) -> list[str]:
+    files = []
+    if data.get("profile") and data["profile"].get("type") == "recorded":
+        files.append(data["profile"]["file"])
+    coefficients = (data.get("load") or {}).get("coefficients") or {}
+    if coefficients.get("type") == "table":
+        files.append(coefficients["file"])
+    return files
+
+
+def _digest(data: dict[str, Any]) -> str:
+    digest = hashlib.sha256(json.dumps(data, sort_keys=True, default=str).encode())
+    for path in _files_of(data):
+        digest.update(_file_digest(path).encode())
+    return digest.hexdigest()
+
+
+def _set_dotted(tree: dict[str, Any], dotted: list[str], value: Any) -> None:
+    node = tree
+    for key in dotted[:-1]:
+        if not isinstance(node.get(key), dict):
+            raise KeyError(key)
+        node = node[key]
+    if dotted[-1] not in node:
+        raise KeyError(dotted[-1])
+    node[dotted[-1]] = value
+
+
+def _get_dotted(tree: dict[str, Any], dotted: list[str]) -> Any:
+    node: Any = tree
+    for key in dotted:
+        if not isinstance(node, dict) or key not in node:
+            raise KeyError(key)
+        node = node[key]
+    return node
+
+
+def _apply(data: dict[str, Any], path: str, value: Any, where: str) -> None:
+    """Set a parameter path (rig.x.y, controller.z, ...) in a run's data, validating it."""
+    root, *rest = path.split(".")
+    if not rest:
+        raise CampaignError(f"{where}: {path}: expected a path to a parameter inside {root}")
+    if root == "rig":
+        try:
+            data["rig"] = (
+                Rig.model_validate(data["rig"])
+                .with_overrides({".".join(rest): value})
+                .model_dump(mode="json")
+            )
+        except ParameterError as exc:
+            raise CampaignError(f"{where}: {path}: {str(exc).removeprefix('rig: ')}") from None
+        return
+    if data.get(root) is None:
+        raise CampaignError(f"{where}: {path}: this campaign has no {root}")
+    tree = json.loads(json.dumps(data[root], default=str))
+    try:
+        _set_dotted(tree, rest, value)
+    except KeyError as missing:
+        raise CampaignError(
+            f"{where}: {path}: no parameter {missing.args[0]!r} in the {root}"
+        ) from None
+    try:
+        model = _ADAPTERS[root].validate_python(tree)
+    except ValidationError as exc:
+        problem = exc.errors()[0]
+        raise CampaignError(f"{where}: {path}: {problem['msg']} (got {value!r})") from None
+    data[root] = model.model_dump(mode="json")
+
+
+def _nominal(data: dict[str, Any], path: str) -> float:
+    root, *rest = path.split(".")
+    value = _get_dotted(data[root], rest)
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise TypeError(path)
+    return float(value)
+
+
+def _draw(dispersion: Dispersion, nominal: float, rng: np.random.Generator) -> float:
+    if dispersion.distribution == "normal":
+        sigma = (
+            dispersion.sigma
+            if dispersion.sigma is not None
+            else abs(nominal) * dispersion.sigma_pct / 100
+        )
+        z = rng.standard_normal()
+        z = max(-dispersion.clip_sigma, min(dispersion.clip_sigma, z))
+        return nominal + sigma * z
+    if dispersion.spread_pct is not None:
+        spread = abs(nominal) * dispersion.spread_pct / 100
+        return float(rng.uniform(nominal - spread, nominal + spread))
+    return float(rng.uniform(dispersion.low, dispersion.high))
+
+
+def _label(value: Any) -> str:
+    text = f"{value:g}" if isinstance(value, float) else str(value).lower()
+    return re.sub(r"[^A-Za-z0-9_.=-]+", "-", text)
+
+
+def expand(loaded: LoadedCampaign) -> list[RunSpec]:
+    """All runs of the campaign, in a fixed order, each with a stable readable id."""
+    c = loaded.campaign
+    rate = c.simulation.control_rate_Hz
+    storage = c.simulation.storage_rate_Hz or rate
+    ratio = rate / storage
+    if storage > rate or abs(ratio - round(ratio)) > 1e-9:
+        raise CampaignError(
+            f"{loaded.locate('simulation.storage_rate_Hz')}: simulation.storage_rate_Hz: "
+            f"expected the control rate {rate:g} Hz divided by a whole number, got {storage:g}"
+        )
+    base = {
+        "actuator": c.actuator,
+        "simulation": c.simulation.model_dump(mode="json"),
+        "rig": loaded.rig.model_dump(mode="json"),
+        "torque_reference": c.torque_reference.model_dump(mode="json")
+        if c.torque_reference
+        else None,
+        "criteria": [
+            {
+                "id": k.id,
+                "requirement": k.requirement,
+                "metric": k.metric,
+                "limit": k.limit_value,
+                "start_s": k.window.start_s,
+                "end_s": k.window.end_s,
+                "min_yield_pct": k.min_yield_pct,
+            }
+            for k in c.criteria
+        ],
+    }
+    selectors: list[tuple[str, list[str]]] = []
+    for axis, group in SELECTOR_AXES.items():
+        names = list(c.matrix.get(axis, getattr(c, group)))
+        selectors.append((axis, names or [None]))
+    parameter_axes = [
+        (path, values) for path, values in c.matrix.items() if path not in SELECTOR_AXES
+    ]
+    specs: list[RunSpec] = []
+    choices = [names for _, names in selectors] + [values for _, values in parameter_axes]
+    for point, combination in enumerate(itertools.product(*choices)):
+        data = json.loads(json.dumps(base))
+        parameters: dict[str, Any] = {}
+        labels: list[str] = []
+        for (axis, names), name in zip(selectors, combination, strict=False):
+            group = getattr(c, SELECTOR_AXES[axis])
+            data[axis] = group[name].model_dump(mode="json") if name is not None else None
+            if name is not None:
+                parameters[axis] = name
+                if len(names) > 1:
+                    labels.append(_label(name))
+        for (path, _), value in zip(parameter_axes, combination[len(selectors) :], strict=True):
+            _apply(data, path, value, loaded.locate(f"matrix.{path}"))
+            parameters[path] = value
+            labels.append(f"{path.split('.')[-1]}={_label(value)}")
+        draws = c.monte_carlo.runs if c.monte_carlo else 1
+        for draw in range(draws):
+            run = json.loads(json.dumps(data))
+            run_parameters = dict(parameters)
+            sequence = np.random.SeedSequence([c.seed, point, draw])
+            rng = np.random.Generator(np.random.PCG64(sequence))
+            if c.monte_carlo:
+                for path in sorted(c.monte_carlo.dispersions):
+                    where = loaded.locate(f"monte_carlo.dispersions.{path}")
+                    try:
+                        nominal = _nominal(run, path)
+                    except (KeyError, TypeError):
+                        raise CampaignError(
+                            f"{where}: monte_carlo.dispersions.{path}: expected a numeric parameter"
+                        ) from None
+                    value = _draw(c.monte_carlo.dispersions[path], nominal, rng)
+                    _apply(run, path, value, where)
+                    run_parameters[path] = value
+            seed = int(rng.integers(0, 2**62))
+            run["seed"] = seed
+            run_labels = [*labels, f"mc{draw:04d}"] if c.monte_carlo else labels
+            run_id = "-".join(run_labels) or "nominal"
+            specs.append(
+                RunSpec(
+                    id=run_id,
+                    index=len(specs),
+                    seed=seed,
+                    parameters=run_parameters,
+                    data=run,
+                    inputs_sha256=_digest(run),
+                )
+            )
+    ids = [s.id for s in specs]
+    if len(set(ids)) != len(ids):
+        twice = sorted({i for i in ids if ids.count(i) > 1})
+        raise CampaignError(
+            f"{loaded.locate('matrix')}: matrix: run ids repeat: {', '.join(twice[:3])}"
+        )
+    return specs

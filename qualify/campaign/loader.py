@@ -1,0 +1,295 @@
+"""Read a campaign file: safe YAML, schema validation, errors that point at the line.
+
+Every problem is reported as ``file:line: field.path: what is wrong (got ...)``,
+with a "did you mean" suggestion for unknown keys. Relative paths in the
+campaign (rig file, profile CSVs, hinge tables) are resolved against the
+campaign file's folder.
+"""
+
+from __future__ import annotations
+
+import difflib
+import hashlib
+import re
+import types
+import typing
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from pydantic import BaseModel, ValidationError
+from ruamel.yaml import YAML
+from ruamel.yaml.comments import CommentedMap, CommentedSeq
+from ruamel.yaml.error import MarkedYAMLError
+
+from qualify.campaign.schema import Campaign
+from qualify.errors import ParameterError, QualifyError
+from qualify.loads import HingeTable
+from qualify.profiles import RecordedProfile
+from qualify.rig import Rig
+
+
+class CampaignError(QualifyError):
+    """A campaign file is malformed or names something that does not exist."""
+
+
+@dataclass(frozen=True)
+class LoadedCampaign:
+    """A validated campaign with its source and its resolved rig."""
+
+    campaign: Campaign
+    path: Path
+    sha256: str
+    rig: Rig
+    document: Any  # the YAML tree, for locating later errors
+
+    def locate(self, dotted: str) -> str:
+        """``file:line`` of a dotted path in the campaign (as close as it exists)."""
+        return f"{self.path}:{_line_of(self.document, _split_path(dotted))}"
+
+
+def _read_yaml(path: Path) -> Any:
+    if not path.is_file():
+        raise CampaignError(f"{path}: campaign file not found")
+    yaml = YAML(typ="rt")  # round-trip loader: safe (no Python objects), keeps line numbers
+    try:
+        return yaml.load(path.read_text(encoding="utf-8"))
+    except MarkedYAMLError as exc:
+        mark = exc.problem_mark or exc.context_mark
+        line = mark.line + 1 if mark is not None else 1
+        problem = exc.problem or exc.context or "invalid YAML"
+        raise CampaignError(f"{path}:{line}: invalid YAML: {problem}") from None
+    except UnicodeDecodeError:
+        raise CampaignError(f"{path}: not a UTF-8 text file") from None
+
+
+def _split_path(dotted: str) -> list[Any]:
+    parts: list[Any] = []
+    for token in re.findall(r"[^.\[\]]+|\[\d+\]", dotted):
+        parts.append(int(token[1:-1]) if token.startswith("[") else token)
+    return parts
+
+
+def _line_of(document: Any, loc: list[Any]) -> int:
+    """1-based line of the deepest node along loc that exists; skips union tags."""
+    node, line = document, 1
+    if isinstance(node, CommentedMap | CommentedSeq):
+        line = node.lc.line + 1
+    for key in loc:
+        if isinstance(node, CommentedMap) and key in node:
+            line = node.lc.key(key)[0] + 1
+            node = node[key]
+        elif isinstance(node, CommentedSeq) and isinstance(key, int) and key < len(node):
+            line = node.lc.item(key)[0] + 1
+            node = node[key]
+        elif isinstance(node, CommentedMap) and isinstance(key, str) and "." in key:
+            # a dotted key of matrix/dispersions/set: "rig.friction.enabled"
+            continue
+    return line
+
+
+def _format_loc(loc: tuple[Any, ...], document: Any) -> str:
+    """Dotted path, leaving out the discriminator tags pydantic inserts for unions."""
+    parts: list[str] = []
+    node = document
+    for key in loc:
+        if _has(node, key):
+            node = node[key]
+        elif isinstance(node, CommentedMap) and key not in node and _is_tag(key, node):
+            continue
+        parts.append(f"[{key}]" if isinstance(key, int) else str(key))
+    return ".".join(parts).replace(".[", "[")
+
+
+def _has(node: Any, key: Any) -> bool:
+    """Whether the YAML node has this mapping key or sequence index."""
+    if isinstance(node, CommentedMap):
+        return key in node
+    return isinstance(node, CommentedSeq) and isinstance(key, int) and key < len(node)
+
+
+def _is_tag(key: Any, node: CommentedMap) -> bool:
+    return node.get("type") == key or (isinstance(key, str) and key.startswith("function-"))
+
+
+def _fields_at(loc: tuple[Any, ...], document: Any) -> list[str]:
+    """Field names allowed where loc points (for "did you mean")."""
+    annotation: Any = Campaign
+    node = document
+    for key in loc:
+        annotation = _unwrap(annotation, node)
+        if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+            fields = annotation.model_fields
+            name = next((n for n, f in fields.items() if (f.alias or n) == key), None)
+            if name is None:
+                return []
+            annotation = fields[name].annotation
+        elif typing.get_origin(annotation) in (dict, list):
+            annotation = typing.get_args(annotation)[-1]
+        else:
+            return []
+        node = node.get(key) if isinstance(node, dict) else None
+    annotation = _unwrap(annotation, node)
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return [f.alias or n for n, f in annotation.model_fields.items()]
+    return []
+
+
+def _unwrap(annotation: Any, node: Any) -> Any:
+    """Strip Annotated/Optional; pick the union member whose `type` matches the data."""
+    while typing.get_origin(annotation) is typing.Annotated:
+        annotation = typing.get_args(annotation)[0]
+    if typing.get_origin(annotation) in (typing.Union, types.UnionType):
+        members = [a for a in typing.get_args(annotation) if a is not type(None)]
+        models = [m for m in members if isinstance(m, type) and issubclass(m, BaseModel)]
+        tag = node.get("type") if isinstance(node, dict) else None
+        for model in models:
+            field = model.model_fields.get("type")
+            if field is not None and field.default == tag:
+                return model
+        return models[0] if len(models) == 1 else (members[0] if len(members) == 1 else None)
+    return annotation
+
+
+def _describe(err: dict[str, Any], loc: tuple[Any, ...], document: Any) -> str:
+    kind, message = err["type"], err["msg"]
+    if kind == "extra_forbidden":
+        key = str(loc[-1])
+        message = f"unknown key {key!r}"
+        close = difflib.get_close_matches(key, _fields_at(loc[:-1], document), n=1, cutoff=0.6)
+        if close:
+            message += f" (did you mean {close[0]!r}?)"
+        return message
+    if kind == "missing":
+        return "required key missing"
+    if kind == "union_tag_invalid":
+        expected = err.get("ctx", {}).get("expected_tags", "")
+        return f"unknown type {err['input'].get('type')!r}, expected one of {expected}"
+    if message.startswith("Value error, "):
+        message = message[len("Value error, ") :]
+    if "input" in err and not isinstance(err["input"], dict | list):
+        message += f" (got {err['input']!r})"
+    return message
+
+
+def _validation_message(exc: ValidationError, path: Path, document: Any) -> str:
+    lines = []
+    for err in exc.errors():
+        loc = tuple(err["loc"])
+        text = _describe(err, loc, document)
+        where = _format_loc(loc, document)
+        if not where:  # a model-level check: its message starts with the path it concerns
+            match = re.match(r"^([A-Za-z_][\w.\[\]-]*): ", text)
+            if match:
+                where, text = match.group(1), text[match.end() :]
+                loc = tuple(_split_path(where))
+        prefix = f"{path}:{_line_of(document, list(loc))}: "
+        lines.append(prefix + (f"{where}: {text}" if where else text))
+    return "\n".join(dict.fromkeys(lines))
+
+
+def _resolve_paths(campaign: Campaign, base: Path) -> Campaign:
+    """Make every file path in the campaign absolute (relative to its folder)."""
+
+    def absolute(p: Path) -> Path:
+        return p if p.is_absolute() else (base / p).resolve()
+
+    profiles = {
+        name: p.model_copy(update={"file": absolute(p.file)})
+        if isinstance(p, RecordedProfile)
+        else p
+        for name, p in campaign.profiles.items()
+    }
+    loads = {}
+    for name, load in campaign.loads.items():
+        coefficients = getattr(load, "coefficients", None)
+        if isinstance(coefficients, HingeTable):
+            load = load.model_copy(
+                update={
+                    "coefficients": coefficients.model_copy(
+                        update={"file": absolute(coefficients.file)}
+                    )
+                }
+            )
+        loads[name] = load
+    rig = campaign.rig
+    if rig.from_file is not None:
+        rig = rig.model_copy(update={"from_file": absolute(rig.from_file)})
+    return campaign.model_copy(update={"profiles": profiles, "loads": loads, "rig": rig})
+
+
+def _rig_of(campaign: Campaign, path: Path, document: Any) -> Rig:
+    rig = Rig()
+    if campaign.rig.from_file is not None:
+        rig_path = campaign.rig.from_file
+        if not rig_path.is_file():
+            raise CampaignError(
+                f"{path}:{_line_of(document, ['rig', 'from'])}: rig.from: "
+                f"rig file not found: {rig_path}"
+            )
+        rig_document = _read_yaml(rig_path)
+        try:
+            rig = Rig.model_validate(rig_document or {})
+        except ValidationError as exc:
+            raise CampaignError(_rig_message(exc, rig_path, rig_document)) from None
+    for dotted, value in campaign.rig.set.items():
+        try:
+            rig = rig.with_overrides({dotted: value})
+        except ParameterError as exc:
+            where = f"{path}:{_line_of(document, ['rig', 'set', dotted])}"
+            detail = str(exc).split(": ", 2)[-1] if str(exc).startswith("rig:") else str(exc)
+            raise CampaignError(f"{where}: rig.set.{dotted}: {detail}") from None
+    return rig
+
+
+def _rig_message(exc: ValidationError, path: Path, document: Any) -> str:
+    lines = []
+    for err in exc.errors():
+        loc = tuple(err["loc"])
+        lines.append(
+            f"{path}:{_line_of(document, list(loc))}: {_format_loc(loc, document)}: "
+            f"{_describe_rig(err, loc)}"
+        )
+    return "\n".join(lines)
+
+
+def _describe_rig(err: dict[str, Any], loc: tuple[Any, ...]) -> str:
+    if err["type"] == "extra_forbidden":
+        annotation: Any = Rig
+        for key in loc[:-1]:
+            annotation = (
+                annotation.model_fields[key].annotation
+                if key in getattr(annotation, "model_fields", {})
+                else None
+            )
+        names = list(getattr(annotation, "model_fields", {}))
+        close = difflib.get_close_matches(str(loc[-1]), names, n=1, cutoff=0.6)
+        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        return f"unknown key {loc[-1]!r}{hint}"
+    message = err["msg"].removeprefix("Value error, ")
+    if "input" in err and not isinstance(err["input"], dict | list):
+        message += f" (got {err['input']!r})"
+    return message
+
+
+def load_campaign(path: Path) -> LoadedCampaign:
+    """Read and validate a campaign file; raises :class:`CampaignError` with file:line messages."""
+    path = Path(path)
+    document = _read_yaml(path)
+    if not isinstance(document, CommentedMap):
+        raise CampaignError(f"{path}:1: expected a mapping of campaign keys at the top level")
+    try:
+        campaign = Campaign.model_validate(document)
+    except ValidationError as exc:
+        raise CampaignError(_validation_message(exc, path, document)) from None
+    campaign = _resolve_paths(campaign, path.resolve().parent)
+    for name, profile in campaign.profiles.items():
+        if isinstance(profile, RecordedProfile):
+            try:
+                profile.load()
+            except QualifyError as exc:
+                line = _line_of(document, ["profiles", name, "file"])
+                raise CampaignError(f"{path}:{line}: profiles.{name}.file: {exc}") from None
+    rig = _rig_of(campaign, path, document)
+    digest = hashlib.sha256(path.read_bytes()).hexdigest()
+    return LoadedCampaign(campaign=campaign, path=path, sha256=digest, rig=rig, document=document)

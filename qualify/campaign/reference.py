@@ -1,0 +1,82 @@
+"""The campaign authoring reference (docs/campaigns.md), generated from the schema.
+
+``qualify schema --markdown`` prints it; a test checks the shipped file is current.
+"""
+
+from __future__ import annotations
+
+import json
+from typing import Any
+
+from qualify.campaign.schema import Campaign
+from qualify.evaluate.criteria import METRICS
+
+HEADER = """# Campaign authoring reference
+
+Generated from the schema by `qualify schema --markdown`; do not edit by hand.
+A campaign is a YAML file; `qualify validate FILE` checks it and `qualify schema`
+prints the JSON Schema for editors. Units are SI and named in the keys; angles
+and other edge units say so (`_deg`, `_Hz`, `_pct`).
+"""
+
+
+def _type(prop: dict[str, Any]) -> str:
+    if "$ref" in prop:
+        return prop["$ref"].split("/")[-1]
+    if "anyOf" in prop:
+        return " or ".join(_type(p) for p in prop["anyOf"])
+    if "oneOf" in prop:
+        return " or ".join(_type(p) for p in prop["oneOf"])
+    if "enum" in prop:
+        return " / ".join(f"`{v}`" for v in prop["enum"])
+    if "const" in prop:
+        return f"`{prop['const']}`"
+    if "patternProperties" in prop:
+        (value,) = prop["patternProperties"].values()
+        return f"mapping of name to {_type(value)}"
+    kind = prop.get("type", "any")
+    if kind == "array":
+        return f"list of {_type(prop.get('items', {}))}"
+    if kind == "object" and "additionalProperties" in prop:
+        value = prop["additionalProperties"]
+        return f"mapping of name to {_type(value) if isinstance(value, dict) else 'any'}"
+    return {
+        "number": "number",
+        "integer": "integer",
+        "string": "string",
+        "boolean": "boolean",
+        "null": "null",
+    }.get(kind, kind)
+
+
+def _default(name: str, prop: dict[str, Any], required: list[str]) -> str:
+    if name in required:
+        return "required"
+    if "default" in prop:
+        return f"`{json.dumps(prop['default'])}`"
+    return ""
+
+
+def _table(model: dict[str, Any]) -> list[str]:
+    rows = ["| key | type | default | meaning |", "|---|---|---|---|"]
+    required = model.get("required", [])
+    for name, prop in model.get("properties", {}).items():
+        meaning = (prop.get("description") or "").replace("\n", " ").replace("|", "/")
+        rows.append(f"| `{name}` | {_type(prop)} | {_default(name, prop, required)} | {meaning} |")
+    return rows
+
+
+def render_reference() -> str:
+    """The Markdown reference of every campaign key and every metric."""
+    schema = Campaign.model_json_schema(by_alias=True)
+    lines = [HEADER, "## Top level (`Campaign`)", "", *_table(schema), ""]
+    for name, model in sorted(schema.get("$defs", {}).items()):
+        if "properties" not in model:
+            continue
+        description = (model.get("description") or "").strip().replace("\n", " ")
+        lines += [f"## `{name}`", "", description, "", *_table(model), ""]
+    lines += ["## Metrics", "", "| metric | unit | limit is | meaning |", "|---|---|---|---|"]
+    for metric in METRICS.values():
+        sense = "an upper bound" if metric.sense == "max" else "a lower bound"
+        lines.append(f"| `{metric.name}` | {metric.unit} | {sense} | {metric.description} |")
+    return "\n".join(lines).rstrip() + "\n"

@@ -1,0 +1,330 @@
+"""Criteria: a metric over an evaluation window, against a limit, with a margin and a verdict.
+
+Every metric has a unit and a sense: ``max`` metrics pass when value <= limit
+(errors, peaks, times), ``min`` metrics when value >= limit (suppression).
+The margin is how far inside the limit the value is (negative: outside), in
+the metric's unit.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+import pandas as pd
+
+from qualify.evaluate.metrics import phasor
+
+PASS, FAIL, ERROR = "pass", "fail", "error"
+_SEVERITY = {PASS: 0, FAIL: 1, ERROR: 2}
+
+
+class EvaluationError(ValueError):
+    """A metric cannot be computed on this run (e.g. a zero reference)."""
+
+
+@dataclass(frozen=True)
+class RunContext:
+    """What some metrics need beyond the signals."""
+
+    reference_frequency_Hz: float | None = None  # the sinusoidal torque reference's
+    reject_Hz: tuple[float, ...] = ()  # disturbance frequencies kept out of phasor fits
+    baseline_surplus_peak_Nm: float | None = None  # uncompensated loading motor, same window
+    voltage_limit_V: float = math.inf  # the drive's, for saturation time
+    open_loop_frequency_Hz: float | None = None  # of a sinusoidal open-loop amplifier input
+    analytic_torque_per_volt: complex | None = None  # the rig's T_L/u there, by analysis
+
+
+@dataclass(frozen=True)
+class MetricValue:
+    """A metric's value and, where it has one, the time of the worst sample."""
+
+    value: float
+    time_s: float | None = None
+
+
+Compute = Callable[[pd.DataFrame, RunContext], MetricValue]
+
+
+@dataclass(frozen=True)
+class Metric:
+    """A named metric: unit, sense of its limit, meaning, computation."""
+
+    name: str
+    unit: str
+    sense: Literal["max", "min"]
+    description: str
+    compute: Compute = field(repr=False)
+
+
+def _worst(error: np.ndarray, t: np.ndarray) -> tuple[float, float]:
+    i = int(np.argmax(np.abs(error)))
+    return float(abs(error[i])), float(t[i])
+
+
+def _torque_error(w: pd.DataFrame) -> np.ndarray:
+    return (w.torque_load_Nm - w.torque_ref_Nm).to_numpy()
+
+
+def _position_error_deg(w: pd.DataFrame) -> np.ndarray:
+    return np.degrees((w.theta_a_rad - w.theta_cmd_rad).to_numpy())
+
+
+def _peak_reference(w: pd.DataFrame) -> float:
+    peak = float(w.torque_ref_Nm.abs().max())
+    if peak == 0.0:
+        raise EvaluationError("the torque reference is zero in the window: no % of peak")
+    return peak
+
+
+def _rms(x: np.ndarray) -> float:
+    return float(np.sqrt(np.mean(np.square(x))))
+
+
+def _torque_response(w: pd.DataFrame, ctx: RunContext) -> complex:
+    if ctx.reference_frequency_Hz is None:
+        raise EvaluationError("double-ten metrics need a sinusoidal torque_reference")
+    t = w.time_s.to_numpy()
+    f, reject = ctx.reference_frequency_Hz, ctx.reject_Hz
+    return phasor(t, w.torque_load_Nm.to_numpy(), f, reject) / phasor(
+        t, w.torque_ref_Nm.to_numpy(), f, reject
+    )
+
+
+def _rig_response_ratio(w: pd.DataFrame, ctx: RunContext) -> complex:
+    """Measured T_L/u over the analytic value, at the open-loop input's frequency."""
+    if ctx.open_loop_frequency_Hz is None or ctx.analytic_torque_per_volt is None:
+        raise EvaluationError(
+            "rig metrics need an open_loop sine controller with the actuator locked"
+        )
+    t, f = w.time_s.to_numpy(), ctx.open_loop_frequency_Hz
+    measured = phasor(t, w.torque_load_Nm.to_numpy(), f) / phasor(t, w.u_V.to_numpy(), f)
+    return measured / ctx.analytic_torque_per_volt
+
+
+def _step(w: pd.DataFrame) -> tuple[np.ndarray, float, float]:
+    angle = w.theta_a_rad.to_numpy()
+    start, final = float(angle[0]), float(w.theta_cmd_rad.iloc[-1])
+    if final == start:
+        raise EvaluationError("no step in the window: the command ends where the angle starts")
+    return angle, start, final
+
+
+def _overshoot(w: pd.DataFrame, ctx: RunContext) -> MetricValue:
+    angle, start, final = _step(w)
+    direction = math.copysign(1.0, final - start)
+    beyond = (angle - final) * direction
+    i = int(np.argmax(beyond))
+    return MetricValue(max(0.0, 100.0 * beyond[i] / abs(final - start)), float(w.time_s.iloc[i]))
+
+
+def _settling(w: pd.DataFrame, ctx: RunContext) -> MetricValue:
+    angle, start, final = _step(w)
+    outside = np.flatnonzero(np.abs(angle - final) > 0.02 * abs(final - start))
+    t = w.time_s.to_numpy()
+    if outside.size == 0:
+        return MetricValue(0.0, float(t[0]))
+    last = outside[-1]
+    if last == len(t) - 1:
+        return MetricValue(math.inf, float(t[-1]))  # never settled within the window
+    return MetricValue(float(t[last + 1] - t[0]), float(t[last + 1]))
+
+
+def _torque_max_pct(w: pd.DataFrame, ctx: RunContext) -> MetricValue:
+    peak, when = _worst(_torque_error(w), w.time_s.to_numpy())
+    return MetricValue(100.0 * peak / _peak_reference(w), when)
+
+
+def _surplus_peak(w: pd.DataFrame, ctx: RunContext) -> MetricValue:
+    return MetricValue(*_worst(_torque_error(w), w.time_s.to_numpy()))
+
+
+def _suppression(w: pd.DataFrame, ctx: RunContext) -> MetricValue:
+    if not ctx.baseline_surplus_peak_Nm:
+        raise EvaluationError("no uncompensated baseline for the suppression ratio")
+    peak, when = _worst(_torque_error(w), w.time_s.to_numpy())
+    return MetricValue(100.0 * (1.0 - peak / ctx.baseline_surplus_peak_Nm), when)
+
+
+def _saturation(w: pd.DataFrame, ctx: RunContext) -> MetricValue:
+    saturated = w.v_q_V.abs().to_numpy() >= ctx.voltage_limit_V * (1.0 - 1e-9)
+    return MetricValue(100.0 * float(np.mean(saturated)))
+
+
+METRICS: dict[str, Metric] = {
+    m.name: m
+    for m in [
+        Metric(
+            "torque_rms_Nm",
+            "Nm",
+            "max",
+            "RMS of T_L - T_r",
+            lambda w, c: MetricValue(_rms(_torque_error(w))),
+        ),
+        Metric(
+            "torque_max_Nm",
+            "Nm",
+            "max",
+            "largest |T_L - T_r|",
+            lambda w, c: MetricValue(*_worst(_torque_error(w), w.time_s.to_numpy())),
+        ),
+        Metric(
+            "torque_rms_pct",
+            "%",
+            "max",
+            "RMS of T_L - T_r in % of the peak |T_r|",
+            lambda w, c: MetricValue(100.0 * _rms(_torque_error(w)) / _peak_reference(w)),
+        ),
+        Metric(
+            "torque_max_pct",
+            "%",
+            "max",
+            "largest |T_L - T_r| in % of the peak |T_r|",
+            _torque_max_pct,
+        ),
+        Metric(
+            "position_rms_deg",
+            "deg",
+            "max",
+            "RMS of theta_a - theta_cmd",
+            lambda w, c: MetricValue(_rms(_position_error_deg(w))),
+        ),
+        Metric(
+            "position_max_deg",
+            "deg",
+            "max",
+            "largest |theta_a - theta_cmd|",
+            lambda w, c: MetricValue(*_worst(_position_error_deg(w), w.time_s.to_numpy())),
+        ),
+        Metric(
+            "double_ten_gain_error_pct",
+            "%",
+            "max",
+            "| |T_L/T_r| - 1 | at the torque reference's frequency",
+            lambda w, c: MetricValue(100.0 * abs(abs(_torque_response(w, c)) - 1.0)),
+        ),
+        Metric(
+            "double_ten_phase_lag_deg",
+            "deg",
+            "max",
+            "phase lag of T_L behind T_r at the reference's frequency",
+            lambda w, c: MetricValue(-math.degrees(np.angle(_torque_response(w, c)))),
+        ),
+        Metric(
+            "rig_gain_error_pct",
+            "%",
+            "max",
+            "|T_L/u| against the analytic locked-rig transfer function, in %",
+            lambda w, c: MetricValue(100.0 * abs(abs(_rig_response_ratio(w, c)) - 1.0)),
+        ),
+        Metric(
+            "rig_phase_error_deg",
+            "deg",
+            "max",
+            "phase of T_L/u against the analytic locked-rig transfer function",
+            lambda w, c: MetricValue(abs(math.degrees(np.angle(_rig_response_ratio(w, c))))),
+        ),
+        Metric(
+            "surplus_peak_Nm", "Nm", "max", "largest |T_L - T_r| (surplus torque)", _surplus_peak
+        ),
+        Metric(
+            "surplus_suppression_pct",
+            "%",
+            "min",
+            "1 - surplus peak / the uncompensated loading motor's, in %",
+            _suppression,
+        ),
+        Metric(
+            "step_overshoot_pct", "%", "max", "actuator overshoot of a step command", _overshoot
+        ),
+        Metric("settling_time_s", "s", "max", "time to stay within 2 % of the step", _settling),
+        Metric(
+            "control_effort_rms_V",
+            "V",
+            "max",
+            "RMS of the controller output u",
+            lambda w, c: MetricValue(_rms(w.u_V.to_numpy())),
+        ),
+        Metric(
+            "saturation_time_pct",
+            "%",
+            "max",
+            "share of the window with the drive's voltage at its limit",
+            _saturation,
+        ),
+    ]
+}
+
+
+@dataclass(frozen=True)
+class CriterionResult:
+    """One criterion evaluated on one run."""
+
+    id: str
+    metric: str
+    unit: str
+    limit: float
+    value: float | None
+    margin: float | None
+    verdict: str
+    time_s: float | None = None
+    message: str = ""
+
+    def as_dict(self) -> dict:
+        """JSON-ready form."""
+        return {
+            "id": self.id,
+            "metric": self.metric,
+            "unit": self.unit,
+            "limit": self.limit,
+            "value": self.value,
+            "margin": self.margin,
+            "verdict": self.verdict,
+            "time_s": self.time_s,
+            "message": self.message,
+        }
+
+
+def window(signals: pd.DataFrame, start_s: float, end_s: float | None) -> pd.DataFrame:
+    """Rows with start_s <= t (< end_s)."""
+    t = signals.time_s
+    mask = t >= start_s - 1e-12
+    if end_s is not None:
+        mask &= t < end_s - 1e-12
+    selected = signals[mask]
+    if len(selected) < 2:
+        raise EvaluationError(f"the window [{start_s}, {end_s}) s holds fewer than 2 samples")
+    return selected
+
+
+def evaluate(
+    criterion_id: str,
+    metric_name: str,
+    limit: float,
+    start_s: float,
+    end_s: float | None,
+    signals: pd.DataFrame,
+    context: RunContext,
+) -> CriterionResult:
+    """Evaluate one criterion; a metric that cannot be computed gives an ``error`` verdict."""
+    metric = METRICS[metric_name]
+    try:
+        result = metric.compute(window(signals, start_s, end_s), context)
+    except EvaluationError as exc:
+        return CriterionResult(
+            criterion_id, metric_name, metric.unit, limit, None, None, ERROR, message=str(exc)
+        )
+    value = result.value
+    margin = limit - value if metric.sense == "max" else value - limit
+    verdict = PASS if margin >= 0 else FAIL
+    return CriterionResult(
+        criterion_id, metric_name, metric.unit, limit, value, margin, verdict, result.time_s
+    )
+
+
+def worst_verdict(verdicts: list[str]) -> str:
+    """error > fail > pass; pass for an empty list."""
+    return max(verdicts, key=_SEVERITY.__getitem__, default=PASS)

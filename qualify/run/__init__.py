@@ -1,0 +1,1 @@
+"""Executing runs: one run in a worker, a campaign on a pool of local processes."""

@@ -1,0 +1,154 @@
+"""Run a campaign's runs on local worker processes and write its results.
+
+Layout under ``<out>/<campaign>/``: ``runs/<run-id>/{signals.parquet,
+result.json}``, then ``results.json`` and ``junit.xml``. Each run is
+independent and seeded from the campaign, so results are the same for any
+number of workers. A finished run (its ``result.json``, written last and
+atomically) is kept if the campaign is interrupted, and skipped on
+``resume`` when its inputs are unchanged.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import shutil
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+from tqdm import tqdm
+
+from qualify.campaign.expand import RunSpec
+from qualify.campaign.loader import CampaignError, LoadedCampaign
+from qualify.control import OpenLoop
+from qualify.evaluate.statistics import campaign_verdict, criterion_statistics
+from qualify.rig import Rig
+from qualify.run.worker import RESULT_FILE, execute_run
+from qualify.sim import Scenario, simulate
+from qualify.sinks.files import read_json
+from qualify.sinks.junit import write_junit
+from qualify.sinks.results import provenance, write_results
+
+MARKER = ".qualify-campaign"
+
+
+@dataclass(frozen=True)
+class CampaignOutcome:
+    """What a campaign run produced."""
+
+    name: str
+    folder: Path
+    verdict: str
+    counts: dict[str, int]
+    skipped: int
+
+
+def _prepare_folder(folder: Path, resume: bool) -> None:
+    if folder.exists() and not (folder / MARKER).exists():
+        raise CampaignError(
+            f"{folder}: exists and is not a qualify campaign output; not touching it"
+        )
+    if folder.exists() and not resume:
+        shutil.rmtree(folder)
+    (folder / "runs").mkdir(parents=True, exist_ok=True)
+    (folder / MARKER).touch()
+
+
+def _finished(folder: Path, spec: RunSpec) -> dict[str, Any] | None:
+    path = folder / "runs" / spec.id / RESULT_FILE
+    if not path.is_file():
+        return None
+    try:
+        record = read_json(path)
+    except (OSError, ValueError):
+        return None
+    return record if record.get("inputs_sha256") == spec.inputs_sha256 else None
+
+
+def warm_up() -> None:
+    """Load the compiled kernel in this process (forked workers then share it)."""
+    simulate(Rig(), OpenLoop(), Scenario(duration_s=0.001, actuator="locked"))
+
+
+def _spec_dict(spec: RunSpec) -> dict[str, Any]:
+    return asdict(spec)
+
+
+def campaign_document(loaded: LoadedCampaign, runs: list[dict[str, Any]]) -> dict[str, Any]:
+    """The content of results.json for these run records."""
+    c = loaded.campaign
+    criteria = [
+        {**k.model_dump(mode="json"), "limit": k.limit_value, "limit_text": str(k.limit)}
+        for k in c.criteria
+    ]
+    statistics = [criterion_statistics(k, runs) for k in criteria]
+    verdict = campaign_verdict(statistics, runs)
+    counts = {v: sum(r["verdict"] == v for r in runs) for v in ("pass", "fail", "error")}
+    return {
+        "campaign": {
+            "name": c.campaign.name,
+            "description": c.campaign.description,
+            "unit_under_test": c.campaign.unit_under_test,
+        },
+        "verdict": verdict,
+        "counts": counts,
+        "provenance": provenance(loaded.path.resolve(), loaded.sha256, c.seed),
+        "criteria": criteria,
+        "statistics": statistics,
+        "runs": runs,
+    }
+
+
+def run_campaign(
+    loaded: LoadedCampaign,
+    specs: list[RunSpec],
+    out: Path,
+    jobs: int = 1,
+    resume: bool = False,
+    progress: bool = True,
+) -> CampaignOutcome:
+    """Execute (or resume) every run, then write results.json and junit.xml."""
+    name = loaded.campaign.campaign.name
+    folder = out / name
+    _prepare_folder(folder, resume)
+    records: dict[int, dict[str, Any]] = {}
+    pending = []
+    for spec in specs:
+        done = _finished(folder, spec) if resume else None
+        if done is not None:
+            records[spec.index] = done
+        else:
+            pending.append(spec)
+    skipped = len(records)
+    bar = tqdm(
+        total=len(specs), initial=skipped, unit="run", desc=name, disable=not progress, leave=False
+    )
+    failures = sum(r["verdict"] != "pass" for r in records.values())
+
+    def collect(record: dict[str, Any]) -> None:
+        nonlocal failures
+        records[record["index"]] = record
+        failures += record["verdict"] != "pass"
+        bar.set_postfix(failures=failures, refresh=False)
+        bar.update()
+
+    if jobs <= 1 or len(pending) <= 1:
+        for spec in pending:
+            collect(execute_run(_spec_dict(spec), str(folder / "runs" / spec.id)))
+    else:
+        warm_up()
+        context = multiprocessing.get_context("fork")  # workers inherit the compiled kernel
+        with ProcessPoolExecutor(max_workers=jobs, mp_context=context) as pool:
+            futures = [
+                pool.submit(execute_run, _spec_dict(spec), str(folder / "runs" / spec.id))
+                for spec in pending
+            ]
+            for future in as_completed(futures):
+                collect(future.result())
+    bar.close()
+    runs = [records[i] for i in sorted(records)]
+    document = campaign_document(loaded, runs)
+    write_junit(folder / "junit.xml", name, runs)
+    write_results(folder / "results.json", document)
+    return CampaignOutcome(name, folder, document["verdict"], document["counts"], skipped)

@@ -1,0 +1,169 @@
+"""Execute one run specification: simulate, evaluate the criteria, store the signals.
+
+Runs in a worker process with nothing but its specification. The run's files
+(``signals.parquet``, then ``result.json`` last) are written atomically, so a
+run directory with a ``result.json`` is complete.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import traceback
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+from pydantic import TypeAdapter
+
+from qualify.campaign.schema import ControllerSpec, LoadSpec, ProfileSpec, SineTorqueReference
+from qualify.control import OpenLoop
+from qualify.errors import QualifyError
+from qualify.evaluate.criteria import ERROR, RunContext, evaluate, window, worst_verdict
+from qualify.rig import Rig
+from qualify.rig.analysis import locked_torque_per_volt, zero_order_hold
+from qualify.sim import Scenario, SimOptions, simulate
+from qualify.sim.simulate import TorqueReference
+from qualify.sinks.files import atomic_write, write_json
+
+SIGNALS_FILE = "signals.parquet"
+BASELINE_FILE = "baseline.parquet"
+RESULT_FILE = "result.json"
+_CONTROLLER = TypeAdapter(ControllerSpec)
+_LOAD = TypeAdapter(LoadSpec)
+_PROFILE = TypeAdapter(ProfileSpec)
+
+
+def _sine_reference(spec: SineTorqueReference) -> TorqueReference:
+    """T_r = offset + A sin(w t) with its analytic derivatives."""
+    w, a = 2 * math.pi * spec.frequency_Hz, spec.amplitude_Nm
+
+    def reference(t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        s, c = np.sin(w * t), np.cos(w * t)
+        return spec.offset_Nm + a * s, a * w * c, -a * w * w * s
+
+    return reference
+
+
+def build(data: dict[str, Any]) -> tuple[Rig, Any, Scenario, SimOptions, RunContext]:
+    """The simulation objects a run specification describes."""
+    rig = Rig.model_validate(data["rig"])
+    controller = _CONTROLLER.validate_python(data["controller"])
+    profile = _PROFILE.validate_python(data["profile"]) if data.get("profile") else None
+    load = _LOAD.validate_python(data["load"]) if data.get("load") else None
+    reference_spec = data.get("torque_reference")
+    reference = SineTorqueReference.model_validate(reference_spec) if reference_spec else None
+    simulation = data["simulation"]
+    scenario = Scenario(
+        duration_s=simulation.get("duration_s"),
+        actuator=data["actuator"],
+        profile=profile,
+        load=load,
+        torque_ref=_sine_reference(reference) if reference else None,
+    )
+    options = SimOptions(
+        control_rate_Hz=simulation["control_rate_Hz"],
+        substeps=simulation.get("substeps"),
+        seed=data["seed"],
+    )
+    reject: tuple[float, ...] = ()
+    if data["actuator"] == "prescribed" and getattr(profile, "type", None) == "sine":
+        reject = (profile.frequency_Hz, 2 * profile.frequency_Hz)
+    open_loop_frequency = None
+    analytic = None
+    if (
+        isinstance(controller, OpenLoop)
+        and controller.frequency_Hz > 0
+        and data["actuator"] == "locked"
+    ):
+        open_loop_frequency = controller.frequency_Hz
+        # u is the held sine: its fundamental carries the hold's half-sample delay
+        hold = zero_order_hold(open_loop_frequency, 1.0 / options.control_rate_Hz)
+        analytic = locked_torque_per_volt(rig, open_loop_frequency) * hold
+    context = RunContext(
+        reference_frequency_Hz=reference.frequency_Hz if reference else None,
+        reject_Hz=reject,
+        voltage_limit_V=rig.loading_motor.voltage_limit_V,
+        open_loop_frequency_Hz=open_loop_frequency,
+        analytic_torque_per_volt=analytic,
+    )
+    return rig, controller, scenario, options, context
+
+
+def _write_parquet(path: Path, frame: pd.DataFrame) -> None:
+    atomic_write(
+        path,
+        lambda handle: frame.to_parquet(handle, engine="pyarrow", index=False, compression="zstd"),
+    )
+
+
+def judge(
+    data: dict[str, Any], signals: pd.DataFrame, baseline: pd.DataFrame | None, context: RunContext
+) -> list[dict[str, Any]]:
+    """Evaluate the specification's criteria on a run's signals."""
+    results = []
+    for criterion in data["criteria"]:
+        ctx = context
+        if criterion["metric"] == "surplus_suppression_pct" and baseline is not None:
+            w = window(baseline, criterion["start_s"], criterion["end_s"])
+            peak = float((w.torque_load_Nm - w.torque_ref_Nm).abs().max())
+            ctx = RunContext(**{**context.__dict__, "baseline_surplus_peak_Nm": peak})
+        result = evaluate(
+            criterion["id"],
+            criterion["metric"],
+            criterion["limit"],
+            criterion["start_s"],
+            criterion["end_s"],
+            signals,
+            ctx,
+        )
+        results.append(result.as_dict())
+    return results
+
+
+def execute_run(spec: dict[str, Any], run_dir: str) -> dict[str, Any]:
+    """Run one specification and write its files; returns the run record (never raises)."""
+    directory = Path(run_dir)
+    start = time.perf_counter()
+    record: dict[str, Any] = {
+        "id": spec["id"],
+        "index": spec["index"],
+        "seed": spec["seed"],
+        "parameters": spec["parameters"],
+        "inputs_sha256": spec["inputs_sha256"],
+    }
+    try:
+        data = spec["data"]
+        rig, controller, scenario, options, context = build(data)
+        result = simulate(rig, controller, scenario, options)
+        baseline = None
+        if any(c["metric"] == "surplus_suppression_pct" for c in data["criteria"]):
+            baseline = simulate(rig, OpenLoop(), scenario, options).signals
+            _write_parquet(
+                directory / BASELINE_FILE, baseline[["time_s", "torque_ref_Nm", "torque_load_Nm"]]
+            )
+        criteria = judge(data, result.signals, baseline, context)
+        rate = data["simulation"]["control_rate_Hz"]
+        every = round(rate / (data["simulation"].get("storage_rate_Hz") or rate))
+        _write_parquet(
+            directory / SIGNALS_FILE, result.signals.iloc[::every].reset_index(drop=True)
+        )
+        record.update(
+            verdict=worst_verdict([c["verdict"] for c in criteria]),
+            criteria=criteria,
+            error=None,
+            substeps=result.substeps,
+        )
+    except QualifyError as exc:
+        record.update(verdict=ERROR, criteria=[], error=str(exc))
+    except Exception as exc:  # a bug or an unexpected failure: keep the diagnosis, go on
+        last = traceback.extract_tb(exc.__traceback__)[-1]
+        record.update(
+            verdict=ERROR,
+            criteria=[],
+            error=f"{type(exc).__name__}: {exc} (at {Path(last.filename).name}:{last.lineno})",
+        )
+    record["wall_s"] = time.perf_counter() - start
+    write_json(directory / RESULT_FILE, record)
+    return record
