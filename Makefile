@@ -13,8 +13,7 @@ $(STAMP): pyproject.toml
 	touch $(STAMP)
 
 qualify: $(STAMP)
-	$(VENV)/bin/qualify demo
-	$(VENV)/bin/qualify case-study
+	$(VENV)/bin/qualify run campaigns/*.yaml --out reports --exit-zero
 
 test: $(STAMP)
 	$(PY) -m pytest

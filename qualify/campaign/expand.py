@@ -7,9 +7,11 @@ numbers. Order and seeds depend only on the campaign, never on how many
 workers run it.
 
 Matrix order: profile x load x controller x parameter axes in file order.
-Monte Carlo: for matrix point p and draw i, the random generator is
-PCG64(SeedSequence([seed, p, i])); dispersions are drawn in sorted path order,
-then the run's noise seed.
+Monte Carlo draw i disperses the parameters with PCG64(SeedSequence([seed, i]))
+in sorted path order, the same at every matrix point (common random numbers:
+controller i and controller j meet the same dispersed rig, so comparisons
+are paired). Each run's own seed (sensor noise) comes from
+SeedSequence([seed, i, p]) for matrix point p.
 """
 
 from __future__ import annotations
@@ -36,6 +38,7 @@ from qualify.campaign.schema import (
 )
 from qualify.errors import ParameterError
 from qualify.rig import Rig
+from qualify.rig.params import override_problem
 
 _ADAPTERS = {
     "controller": TypeAdapter(ControllerSpec),
@@ -98,35 +101,35 @@ def _get_dotted(tree: dict[str, Any], dotted: list[str]) -> Any:
     return node
 
 
-def _apply(data: dict[str, Any], path: str, value: Any, where: str) -> None:
-    """Set a parameter path (rig.x.y, controller.z, ...) in a run's data, validating it."""
+def _apply(data: dict[str, Any], path: str, value: Any, prefix: str) -> None:
+    """Set a parameter path (rig.x.y, controller.z, ...) in a run's data, validating it.
+
+    ``prefix`` starts every error message, e.g. ``campaigns/x.yaml:12: matrix.``.
+    """
     root, *rest = path.split(".")
     if not rest:
-        raise CampaignError(f"{where}: {path}: expected a path to a parameter inside {root}")
+        raise CampaignError(f"{prefix}{path}: expected a path to a parameter inside {root}")
     if root == "rig":
         try:
-            data["rig"] = (
-                Rig.model_validate(data["rig"])
-                .with_overrides({".".join(rest): value})
-                .model_dump(mode="json")
-            )
+            rig = Rig.model_validate(data["rig"]).with_overrides({".".join(rest): value})
         except ParameterError as exc:
-            raise CampaignError(f"{where}: {path}: {str(exc).removeprefix('rig: ')}") from None
+            raise CampaignError(f"{prefix}{path}: {override_problem(exc)}") from None
+        data["rig"] = rig.model_dump(mode="json")
         return
     if data.get(root) is None:
-        raise CampaignError(f"{where}: {path}: this campaign has no {root}")
+        raise CampaignError(f"{prefix}{path}: this campaign has no {root}")
     tree = json.loads(json.dumps(data[root], default=str))
     try:
         _set_dotted(tree, rest, value)
     except KeyError as missing:
         raise CampaignError(
-            f"{where}: {path}: no parameter {missing.args[0]!r} in the {root}"
+            f"{prefix}{path}: no parameter {missing.args[0]!r} in the {root}"
         ) from None
     try:
         model = _ADAPTERS[root].validate_python(tree)
     except ValidationError as exc:
-        problem = exc.errors()[0]
-        raise CampaignError(f"{where}: {path}: {problem['msg']} (got {value!r})") from None
+        problem = exc.errors()[0]["msg"].removeprefix("Value error, ")
+        raise CampaignError(f"{prefix}{path}: {problem} (got {value!r})") from None
     data[root] = model.model_dump(mode="json")
 
 
@@ -211,28 +214,31 @@ def expand(loaded: LoadedCampaign) -> list[RunSpec]:
                 if len(names) > 1:
                     labels.append(_label(name))
         for (path, _), value in zip(parameter_axes, combination[len(selectors) :], strict=True):
-            _apply(data, path, value, loaded.locate(f"matrix.{path}"))
+            _apply(data, path, value, f"{loaded.locate(f'matrix.{path}')}: matrix.")
             parameters[path] = value
             labels.append(f"{path.split('.')[-1]}={_label(value)}")
         draws = c.monte_carlo.runs if c.monte_carlo else 1
         for draw in range(draws):
             run = json.loads(json.dumps(data))
             run_parameters = dict(parameters)
-            sequence = np.random.SeedSequence([c.seed, point, draw])
-            rng = np.random.Generator(np.random.PCG64(sequence))
+            rng = np.random.Generator(np.random.PCG64(np.random.SeedSequence([c.seed, draw])))
             if c.monte_carlo:
                 for path in sorted(c.monte_carlo.dispersions):
-                    where = loaded.locate(f"monte_carlo.dispersions.{path}")
+                    field = f"monte_carlo.dispersions.{path}"
+                    where = f"{loaded.locate(field)}: monte_carlo.dispersions."
                     try:
                         nominal = _nominal(run, path)
                     except (KeyError, TypeError):
                         raise CampaignError(
-                            f"{where}: monte_carlo.dispersions.{path}: expected a numeric parameter"
+                            f"{where}{path}: expected a numeric parameter"
                         ) from None
                     value = _draw(c.monte_carlo.dispersions[path], nominal, rng)
                     _apply(run, path, value, where)
                     run_parameters[path] = value
-            seed = int(rng.integers(0, 2**62))
+            own = np.random.Generator(
+                np.random.PCG64(np.random.SeedSequence([c.seed, draw, point]))
+            )
+            seed = int(own.integers(0, 2**62))
             run["seed"] = seed
             run_labels = [*labels, f"mc{draw:04d}"] if c.monte_carlo else labels
             run_id = "-".join(run_labels) or "nominal"

@@ -27,6 +27,7 @@ from qualify.errors import ParameterError, QualifyError
 from qualify.loads import HingeTable
 from qualify.profiles import RecordedProfile
 from qualify.rig import Rig
+from qualify.rig.params import override_problem
 
 
 class CampaignError(QualifyError):
@@ -71,20 +72,29 @@ def _split_path(dotted: str) -> list[Any]:
 
 
 def _line_of(document: Any, loc: list[Any]) -> int:
-    """1-based line of the deepest node along loc that exists; skips union tags."""
+    """1-based line of the deepest node along loc that exists.
+
+    Keys the file writes with dots (matrix axes, dispersions, rig.set) are
+    matched by joining the following path elements; union tags are skipped.
+    """
     node, line = document, 1
     if isinstance(node, CommentedMap | CommentedSeq):
         line = node.lc.line + 1
-    for key in loc:
-        if isinstance(node, CommentedMap) and key in node:
-            line = node.lc.key(key)[0] + 1
-            node = node[key]
-        elif isinstance(node, CommentedSeq) and isinstance(key, int) and key < len(node):
-            line = node.lc.item(key)[0] + 1
-            node = node[key]
-        elif isinstance(node, CommentedMap) and isinstance(key, str) and "." in key:
-            # a dotted key of matrix/dispersions/set: "rig.friction.enabled"
+    i = 0
+    while i < len(loc):
+        key = loc[i]
+        if isinstance(node, CommentedSeq) and isinstance(key, int) and key < len(node):
+            line, node, i = node.lc.item(key)[0] + 1, node[key], i + 1
             continue
+        if not isinstance(node, CommentedMap):
+            break
+        for j in range(len(loc), i, -1):
+            joined = ".".join(str(k) for k in loc[i:j])
+            if joined in node:
+                line, node, i = node.lc.key(joined)[0] + 1, node[joined], j
+                break
+        else:
+            i += 1  # not in the file (a union tag or a missing key): keep looking deeper
     return line
 
 
@@ -121,6 +131,8 @@ def _fields_at(loc: tuple[Any, ...], document: Any) -> list[str]:
         if isinstance(annotation, type) and issubclass(annotation, BaseModel):
             fields = annotation.model_fields
             name = next((n for n, f in fields.items() if (f.alias or n) == key), None)
+            if name is None and isinstance(node, dict) and node.get("type") == key:
+                continue  # pydantic's union tag, not a key of the file
             if name is None:
                 return []
             annotation = fields[name].annotation
@@ -165,9 +177,12 @@ def _describe(err: dict[str, Any], loc: tuple[Any, ...], document: Any) -> str:
     if kind == "union_tag_invalid":
         expected = err.get("ctx", {}).get("expected_tags", "")
         return f"unknown type {err['input'].get('type')!r}, expected one of {expected}"
-    if message.startswith("Value error, "):
-        message = message[len("Value error, ") :]
-    if "input" in err and not isinstance(err["input"], dict | list):
+    return _with_input(message.removeprefix("Value error, "), err)
+
+
+def _with_input(message: str, err: dict[str, Any]) -> str:
+    """Append what was given, unless the message says it already or it is a whole mapping."""
+    if "input" in err and not isinstance(err["input"], dict | list) and "got " not in message:
         message += f" (got {err['input']!r})"
     return message
 
@@ -237,8 +252,7 @@ def _rig_of(campaign: Campaign, path: Path, document: Any) -> Rig:
             rig = rig.with_overrides({dotted: value})
         except ParameterError as exc:
             where = f"{path}:{_line_of(document, ['rig', 'set', dotted])}"
-            detail = str(exc).split(": ", 2)[-1] if str(exc).startswith("rig:") else str(exc)
-            raise CampaignError(f"{where}: rig.set.{dotted}: {detail}") from None
+            raise CampaignError(f"{where}: rig.set.{dotted}: {override_problem(exc)}") from None
     return rig
 
 
@@ -266,10 +280,7 @@ def _describe_rig(err: dict[str, Any], loc: tuple[Any, ...]) -> str:
         close = difflib.get_close_matches(str(loc[-1]), names, n=1, cutoff=0.6)
         hint = f" (did you mean {close[0]!r}?)" if close else ""
         return f"unknown key {loc[-1]!r}{hint}"
-    message = err["msg"].removeprefix("Value error, ")
-    if "input" in err and not isinstance(err["input"], dict | list):
-        message += f" (got {err['input']!r})"
-    return message
+    return _with_input(err["msg"].removeprefix("Value error, "), err)
 
 
 def load_campaign(path: Path) -> LoadedCampaign:

@@ -51,6 +51,9 @@ def to_unit(value: object, unit: str) -> float:
         kind, factor = UNITS[given]
         target_kind, target_factor = UNITS[unit]
         if kind != target_kind:
-            raise QuantityError(f"expected a {target_kind} in {unit}, got {value!r} (a {kind})")
+            article = "an" if target_kind[0] in "aeiou" else "a"
+            raise QuantityError(
+                f"expected {article} {target_kind} in {unit}, got {value!r} (a {kind})"
+            )
         return number * factor / target_factor
     raise QuantityError(f"expected a number with unit {unit}, got {value!r}")

@@ -13,6 +13,7 @@ built from them by :func:`~qualify.rig.plant.plant_constants`.
 
 from __future__ import annotations
 
+import difflib
 import math
 from typing import Annotated, Any
 
@@ -206,12 +207,35 @@ class Rig(StrictModel):
             *parents, leaf = path.split(".")
             for key in parents:
                 if not isinstance(node.get(key), dict):
-                    raise ParameterError(f"rig override {path!r}: no parameter group {key!r}")
+                    groups = [k for k, v in node.items() if isinstance(v, dict)]
+                    raise ParameterError(
+                        f"rig override {path!r}: no parameter group {key!r}{_suggest(key, groups)}"
+                    )
                 node = node[key]
             if leaf not in node:
-                raise ParameterError(f"rig override {path!r}: no parameter {leaf!r}")
+                raise ParameterError(
+                    f"rig override {path!r}: no parameter {leaf!r}{_suggest(leaf, list(node))}"
+                )
+            if isinstance(node[leaf], dict):
+                if not isinstance(value, dict):
+                    raise ParameterError(
+                        f"rig override {path!r}: {leaf!r} is a group of parameters; "
+                        "give a mapping or a path inside it"
+                    )
+                value = {**node[leaf], **value}  # keys not given keep their values
             node[leaf] = value
-        return build_rig(data)
+        return build_rig(data, source=f"rig override {'/'.join(overrides)}")
+
+
+def _suggest(name: str, candidates: list[str]) -> str:
+    close = difflib.get_close_matches(name, candidates, n=1, cutoff=0.5)
+    return f" (did you mean {close[0]!r}?)" if close else ""
+
+
+def override_problem(exc: ParameterError) -> str:
+    """The part of an override error after its ``rig override 'path':`` prefix."""
+    text = str(exc)
+    return text.split(": ", 1)[1] if text.startswith("rig override") else text
 
 
 def build_rig(data: dict[str, Any], source: str = "rig") -> Rig:
@@ -227,8 +251,11 @@ def format_validation_error(exc: ValidationError, source: str) -> str:
     lines = []
     for err in exc.errors():
         path = ".".join(str(part) for part in err["loc"]) or "(top level)"
-        got = f" (got {err['input']!r})" if "input" in err and err["type"] != "missing" else ""
-        lines.append(f"{source}: {path}: {err['msg']}{got}")
+        message = err["msg"].removeprefix("Value error, ")
+        given = err.get("input")
+        shown = err["type"] != "missing" and not isinstance(given, dict | list)
+        got = f" (got {given!r})" if shown and "got " not in message else ""
+        lines.append(f"{source}: {path}: {message}{got}")
     return "\n".join(lines)
 
 

@@ -1,0 +1,177 @@
+"""Campaigns end to end through the command line: outputs read back, determinism, resume."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+import xml.etree.ElementTree as ET
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from qualify.campaign.expand import expand
+from qualify.campaign.loader import load_campaign
+from qualify.cli import main
+from qualify.sim.signals import SIGNAL_NAMES
+from tests.campaign_files import write_small
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _runs_without_timing(folder: Path) -> list[dict]:
+    document = json.loads((folder / "results.json").read_text())
+    return [{k: v for k, v in r.items() if k != "wall_s"} for r in document["runs"]]
+
+
+def test_campaign_outputs_read_back(tmp_path: Path, capsys) -> None:
+    campaign = write_small(tmp_path)
+    status = main(["run", str(campaign), "--out", str(tmp_path / "out"), "--jobs", "1"])
+    folder = tmp_path / "out" / "small"
+    document = json.loads((folder / "results.json").read_text())
+    assert status == (0 if document["verdict"] == "pass" else 1)
+    assert len(document["runs"]) == 6
+    assert document["provenance"]["campaign_sha256"] == load_campaign(campaign).sha256
+    assert document["provenance"]["qualify_version"]
+    run = document["runs"][0]
+    assert run["id"] == "afsmc-mc0000" and set(run["parameters"]) >= {
+        "controller",
+        "rig.shaft.stiffness_Nm_per_rad",
+    }
+    criterion = run["criteria"][1]
+    assert criterion["unit"] == "Nm" and criterion["limit"] == 0.3
+    assert criterion["margin"] == pytest.approx(0.3 - criterion["value"])
+    # the signal table at the storage rate (1 kHz of a 10 kHz run), names with units
+    signals = pd.read_parquet(folder / "runs" / run["id"] / "signals.parquet")
+    assert len(signals) == 500 and set(SIGNAL_NAMES) <= set(signals.columns)
+    assert signals.time_s.diff().iloc[1] == pytest.approx(1e-3)
+    # JUnit: one testcase per run and criterion
+    suite = ET.parse(folder / "junit.xml").getroot().find("testsuite")
+    assert int(suite.get("tests")) == 6 * 3
+    statistics = {s["id"]: s for s in document["statistics"]}
+    assert statistics["TT-1"]["runs"] == 6 and 0 <= statistics["TT-1"]["yield_pct"] <= 100
+    assert "small: " in capsys.readouterr().out
+
+
+def test_results_are_identical_for_any_number_of_jobs(tmp_path: Path) -> None:
+    campaign = write_small(tmp_path, runs=4)
+    main(["run", str(campaign), "--out", str(tmp_path / "one"), "--jobs", "1"])
+    main(["run", str(campaign), "--out", str(tmp_path / "two"), "--jobs", "2"])
+    assert _runs_without_timing(tmp_path / "one" / "small") == _runs_without_timing(
+        tmp_path / "two" / "small"
+    )
+    for run in ("afsmc-mc0002", "pid-mc0003"):
+        a = pd.read_parquet(tmp_path / "one" / "small" / "runs" / run / "signals.parquet")
+        b = pd.read_parquet(tmp_path / "two" / "small" / "runs" / run / "signals.parquet")
+        assert a.equals(b)
+
+
+def test_monte_carlo_draws_follow_the_campaign_seed(tmp_path: Path) -> None:
+    first = expand(load_campaign(write_small(tmp_path, runs=5)))
+    again = expand(load_campaign(write_small(tmp_path, runs=5)))
+    assert [s.parameters for s in first] == [s.parameters for s in again]
+    stiffness = [s.parameters["rig.shaft.stiffness_Nm_per_rad"] for s in first]
+    # one draw per Monte Carlo index, the same for both controllers (paired comparison)
+    assert len(set(stiffness[:5])) == 5 and stiffness[:5] == stiffness[5:]
+    assert len({s.seed for s in first}) == len(first)  # but every run has its own seed
+    other = (tmp_path / "small.yaml").read_text().replace("seed: 11", "seed: 12")
+    (tmp_path / "other.yaml").write_text(other)
+    assert expand(load_campaign(tmp_path / "other.yaml"))[0].parameters != first[0].parameters
+
+
+def test_killed_campaign_resumes_to_the_same_results(tmp_path: Path) -> None:
+    campaign = write_small(tmp_path, runs=6, duration=1.0)
+    reference = tmp_path / "reference"
+    main(["run", str(campaign), "--out", str(reference), "--jobs", "1"])
+
+    out = tmp_path / "interrupted"
+    command = [
+        sys.executable,
+        "-m",
+        "qualify.cli",
+        "run",
+        str(campaign),
+        "--out",
+        str(out),
+        "--jobs",
+        "2",
+    ]
+    process = subprocess.Popen(
+        command, start_new_session=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL
+    )
+    runs = out / "small" / "runs"
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and len(list(runs.glob("*/result.json"))) < 3:
+        time.sleep(0.05)
+    os.killpg(process.pid, signal.SIGKILL)
+    process.wait()
+    finished = len(list(runs.glob("*/result.json")))
+    assert 3 <= finished < 12, "the kill should land mid-campaign"
+    assert not (out / "small" / "results.json").exists()
+
+    result = subprocess.run([*command, "--resume"], capture_output=True, text=True, check=False)
+    assert f"{finished} resumed" in result.stdout or f"{finished + 1} resumed" in result.stdout
+    assert _runs_without_timing(out / "small") == _runs_without_timing(reference / "small")
+
+
+def test_judge_reports_changed_verdicts_without_simulating(tmp_path: Path, capsys) -> None:
+    campaign = write_small(tmp_path, runs=1)
+    out = tmp_path / "out"
+    main(["run", str(campaign), "--out", str(out), "--jobs", "1"])
+    strict = campaign.read_text().replace("limit: 0.3 Nm", "limit: 0.00001 Nm")
+    edited = tmp_path / "edited.yaml"
+    edited.write_text(strict)
+    capsys.readouterr()
+    status = main(["judge", str(out / "small"), "--campaign", str(edited)])
+    output = capsys.readouterr().out
+    assert status == 1
+    assert "afsmc-mc0000 TT-2: pass -> fail" in output
+    document = json.loads((out / "small" / "results.json").read_text())
+    assert document["runs"][0]["criteria"][1]["limit"] == pytest.approx(1e-5)
+
+
+def test_schema_and_reference_are_current(capsys) -> None:
+    from qualify.campaign.reference import render_reference
+
+    main(["schema"])
+    schema = json.loads(capsys.readouterr().out)
+    assert schema == json.loads((ROOT / "schema" / "campaign.schema.json").read_text())
+    assert {"campaign", "controllers", "criteria", "matrix", "monte_carlo"} <= set(
+        schema["properties"]
+    )
+    assert render_reference() == (ROOT / "docs" / "campaigns.md").read_text(), (
+        "docs/campaigns.md is stale: run `qualify schema --markdown > docs/campaigns.md`"
+    )
+
+
+@pytest.mark.parametrize("path", sorted((ROOT / "campaigns").glob("*.yaml")), ids=lambda p: p.stem)
+def test_shipped_campaigns_validate(path: Path) -> None:
+    assert main(["validate", str(path)]) == 0
+
+
+def test_rig_characterisation_campaign_matches_the_analytic_transfer_function(
+    tmp_path: Path,
+) -> None:
+    status = main(
+        [
+            "run",
+            str(ROOT / "campaigns" / "rig_characterisation.yaml"),
+            "--out",
+            str(tmp_path),
+            "--jobs",
+            "2",
+        ]
+    )
+    document = json.loads((tmp_path / "rig-characterisation" / "results.json").read_text())
+    assert status == 0 and document["verdict"] == "pass"
+    worst = max(
+        c["value"]
+        for r in document["runs"]
+        for c in r["criteria"]
+        if c["metric"] == "rig_gain_error_pct"
+    )
+    assert worst < 0.01  # % : agreement far inside the 0.5 % requirement
