@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schema/campaign.schema.json
 # Aerodynamic hinge-moment loads on recorded-style flight profiles: Mach, altitude and
 # angle of attack from the log, the hinge moment from a table of the fin's normal force
 # and centre of pressure (transonic reversal included) or from linear coefficients.

@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schema/campaign.schema.json
 # The seed's case study (its section 3.1.3-3.1.4): the actuator under test follows a
 # flight-like manoeuvre while the loading motor applies a spring load of 10 Nm/deg.
 # Copy this file to start a campaign of your own; `qualify validate` checks it.

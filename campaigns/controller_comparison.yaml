@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schema/campaign.schema.json
 # The three torque controllers side by side on the case study, at three load gradients.
 campaign:
   name: controller-comparison

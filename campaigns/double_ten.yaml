@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schema/campaign.schema.json
 # Double-ten frequency response of the torque loop: a 10 Nm sinusoidal torque reference
 # with the actuator locked, from 1 to 100 Hz. A frequency passes when the amplitude stays
 # within 10 % and the phase lag within 10 deg.

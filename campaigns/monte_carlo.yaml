@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schema/campaign.schema.json
 # Robustness of the AFSMC torque loop: the rig's stiffness, inertia and friction dispersed
 # around the seed values while the controller keeps its nominal model. 120 runs.
 campaign:

@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schema/campaign.schema.json
 # Characterise the rig itself: open-loop sine into the amplifier, actuator locked,
 # friction and sensor noise off. Each frequency's T_L/u must match the analytic transfer
 # function K_s k_t k_u / ((L s + R)(J s^2 + B s + K_s) + k_t k_b s) (with the hold).

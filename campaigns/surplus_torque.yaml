@@ -1,3 +1,4 @@
+# yaml-language-server: $schema=../schema/campaign.schema.json
 # Surplus torque: an ideal (prescribed) actuator moves sinusoidally and the loading motor
 # must apply zero torque. Suppression is measured against the uncompensated loading motor.
 campaign:
