@@ -1,0 +1,146 @@
+"""Metrics and criteria on constructed signals whose answers are known in closed form."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from qualify.campaign.quantities import QuantityError, to_unit
+from qualify.cli import main
+from qualify.evaluate.criteria import METRICS, RunContext, evaluate
+
+T = np.arange(0, 2.0, 1e-3)
+
+
+def frame(**columns: np.ndarray) -> pd.DataFrame:
+    base = {
+        name: np.zeros_like(T)
+        for name in (
+            "torque_load_Nm",
+            "torque_ref_Nm",
+            "theta_a_rad",
+            "theta_cmd_rad",
+            "u_V",
+            "v_q_V",
+        )
+    }
+    return pd.DataFrame({"time_s": T, **base, **columns})
+
+
+NO_CONTEXT = RunContext()
+
+
+def value(metric: str, signals: pd.DataFrame, context: RunContext = NO_CONTEXT) -> float:
+    return evaluate("X", metric, 1.0, 0.0, None, signals, context).value
+
+
+def test_tracking_metrics_of_a_sinusoidal_error() -> None:
+    reference = 50 * np.sin(2 * np.pi * 2 * T)
+    signals = frame(
+        torque_ref_Nm=reference, torque_load_Nm=reference + 0.4 * np.sin(2 * np.pi * 5 * T)
+    )
+    assert value("torque_rms_Nm", signals) == pytest.approx(0.4 / math.sqrt(2), rel=1e-3)
+    assert value("torque_max_Nm", signals) == pytest.approx(0.4, rel=1e-4)
+    assert value("torque_rms_pct", signals) == pytest.approx(
+        100 * 0.4 / math.sqrt(2) / 50, rel=1e-3
+    )
+    assert value("torque_max_pct", signals) == pytest.approx(100 * 0.4 / 50, rel=1e-3)
+    signals = frame(
+        theta_cmd_rad=np.full_like(T, 0.1), theta_a_rad=np.full_like(T, 0.1 + math.radians(0.3))
+    )
+    assert value("position_rms_deg", signals) == pytest.approx(0.3)
+    assert value("position_max_deg", signals) == pytest.approx(0.3)
+
+
+def test_step_overshoot_and_settling_of_a_second_order_response() -> None:
+    zeta, wn = 0.5, 2 * np.pi * 5
+    wd = wn * math.sqrt(1 - zeta**2)
+    response = 1 - np.exp(-zeta * wn * T) * (
+        np.cos(wd * T) + zeta / math.sqrt(1 - zeta**2) * np.sin(wd * T)
+    )
+    signals = frame(theta_cmd_rad=np.full_like(T, 0.05), theta_a_rad=0.05 * response)
+    expected_overshoot = 100 * math.exp(-zeta * math.pi / math.sqrt(1 - zeta**2))  # 16.3 %
+    assert value("step_overshoot_pct", signals) == pytest.approx(expected_overshoot, rel=2e-3)
+    settled = value("settling_time_s", signals)
+    late = settled <= T
+    assert (
+        np.all(np.abs(response[late] - 1) <= 0.02)
+        and np.abs(response[settled - 2e-3 <= T][0] - 1) > 0.0
+    )
+    assert 0.9 * 4 / (zeta * wn) < settled < 1.1 * 4 / (zeta * wn)  # the 2 % rule of thumb
+
+
+def test_double_ten_metrics_of_a_known_response() -> None:
+    f = 10.0
+    reference = 10 * np.sin(2 * np.pi * f * T)
+    lagged = 9.5 * np.sin(2 * np.pi * f * T - math.radians(7.0))
+    signals = frame(torque_ref_Nm=reference, torque_load_Nm=lagged)
+    context = RunContext(reference_frequency_Hz=f)
+    assert value("double_ten_gain_error_pct", signals, context) == pytest.approx(5.0, rel=1e-6)
+    assert value("double_ten_phase_lag_deg", signals, context) == pytest.approx(7.0, rel=1e-6)
+
+
+def test_suppression_effort_and_saturation() -> None:
+    signals = frame(
+        torque_load_Nm=0.2 * np.sin(2 * np.pi * T),
+        u_V=np.where(T < 0.5, 30.0, 3.0),
+        v_q_V=np.where(T < 0.5, 300.0, 30.0),
+    )
+    context = RunContext(baseline_surplus_peak_Nm=8.0, voltage_limit_V=300.0)
+    assert value("surplus_peak_Nm", signals) == pytest.approx(0.2, rel=1e-4)
+    assert value("surplus_suppression_pct", signals, context) == pytest.approx(
+        100 * (1 - 0.2 / 8), rel=1e-4
+    )
+    assert value("saturation_time_pct", signals, context) == pytest.approx(25.0)
+    assert value("control_effort_rms_V", signals) == pytest.approx(math.sqrt(0.25 * 900 + 0.75 * 9))
+
+
+def test_margins_and_senses() -> None:
+    signals = frame(torque_load_Nm=np.full_like(T, 0.3))
+    upper = evaluate("A", "torque_max_Nm", 0.5, 0, None, signals, RunContext())
+    assert upper.verdict == "pass" and upper.margin == pytest.approx(0.2)
+    tight = evaluate("A", "torque_max_Nm", 0.25, 0, None, signals, RunContext())
+    assert tight.verdict == "fail" and tight.margin == pytest.approx(-0.05)
+    context = RunContext(baseline_surplus_peak_Nm=1.0)
+    lower = evaluate("B", "surplus_suppression_pct", 95.0, 0, None, signals, context)
+    assert METRICS["surplus_suppression_pct"].sense == "min"
+    assert lower.verdict == "fail" and lower.margin == pytest.approx(70.0 - 95.0)
+    unusable = evaluate("C", "torque_rms_pct", 1.0, 0, None, frame(), RunContext())
+    assert unusable.verdict == "error" and "zero" in unusable.message
+
+
+def test_quantities_convert_between_units() -> None:
+    assert to_unit(2.5, "Nm") == 2.5
+    assert to_unit("250 mNm", "Nm") == pytest.approx(0.25)
+    assert to_unit("0.01 rad", "deg") == pytest.approx(math.degrees(0.01))
+    assert to_unit("5 mrad", "deg") == pytest.approx(math.degrees(0.005))
+    assert to_unit("1.5e-1 %", "%") == pytest.approx(0.15)
+    for bad in ("ten", "1 Nm", True, float("nan"), "2 parsecs"):
+        with pytest.raises(QuantityError):
+            to_unit(bad, "deg")
+
+
+def test_a_diverging_run_is_an_error_and_the_others_go_on(tmp_path: Path, capsys) -> None:
+    """A current loop too fast for one RK4 step per period: that run errors with its diagnosis."""
+    campaign = tmp_path / "diverge.yaml"
+    campaign.write_text(
+        "campaign: {name: diverge}\n"
+        "actuator: locked\n"
+        "simulation: {duration_s: 0.2, substeps: 1}\n"
+        "rig: {set: {loading_motor.current_loop: {enabled: true}}}\n"
+        "controllers: {ol: {type: open_loop, amplitude_V: 1.0, frequency_Hz: 5.0}}\n"
+        "criteria: [{id: C, metric: control_effort_rms_V, limit: 5}]\n"
+        "matrix: {rig.loading_motor.current_loop.bandwidth_Hz: [1000, 20000]}\n"
+    )
+    status = main(["run", str(campaign), "--out", str(tmp_path / "out"), "--jobs", "1"])
+    document = json.loads((tmp_path / "out" / "diverge" / "results.json").read_text())
+    verdicts = {r["id"]: (r["verdict"], r["error"]) for r in document["runs"]}
+    assert verdicts["bandwidth_Hz=1000"][0] == "pass"
+    verdict, diagnosis = verdicts["bandwidth_Hz=20000"]
+    assert verdict == "error" and "outside RK4's stability region" in diagnosis
+    assert document["verdict"] == "error" and status == 1
