@@ -198,6 +198,12 @@ CASES = [
         "simulation: {duration_s: 0.2, storage_rate_Hz: 3000}",
         r":5: simulation\.storage_rate_Hz: expected the control rate",
     ),
+    (
+        "missing-hinge-table",
+        "  spring: {type: proportional, gradient_Nm_per_deg: 10}",
+        "  spring: {type: hinge_moment, coefficients: {type: table, file: fin.csv}}",
+        r":11: loads\.spring\.coefficients\.file: .*fin\.csv: hinge-moment table not found",
+    ),
     ("top-level-list", None, "- just\n- a list\n", r"broken\.yaml:1: expected a mapping"),
 ]
 

@@ -301,6 +301,16 @@ def load_campaign(path: Path) -> LoadedCampaign:
             except QualifyError as exc:
                 line = _line_of(document, ["profiles", name, "file"])
                 raise CampaignError(f"{path}:{line}: profiles.{name}.file: {exc}") from None
+    for name, load in campaign.loads.items():
+        coefficients = getattr(load, "coefficients", None)
+        if isinstance(coefficients, HingeTable):
+            try:
+                coefficients.splines()
+            except QualifyError as exc:
+                line = _line_of(document, ["loads", name, "coefficients", "file"])
+                raise CampaignError(
+                    f"{path}:{line}: loads.{name}.coefficients.file: {exc}"
+                ) from None
     rig = _rig_of(campaign, path, document)
     digest = hashlib.sha256(path.read_bytes()).hexdigest()
     return LoadedCampaign(campaign=campaign, path=path, sha256=digest, rig=rig, document=document)
