@@ -14,6 +14,8 @@ rig:
 
 simulation:
   storage_rate_Hz: 200            # keep 200 Hz signals on disk (2 MB a run at 1 kHz); criteria use 10 kHz
+logging:
+  rate_Hz: 100                    # Rerun at 100 Hz, peaks kept (min/max): 0.5 MB a run instead of 4.8
 
 actuator: coupled
 profiles:

@@ -3,6 +3,7 @@
     qualify run CAMPAIGN.yaml... [--out DIR] [--jobs N] [--resume]
     qualify validate CAMPAIGN.yaml...
     qualify judge DIR [--campaign FILE]
+    qualify view DIR [--run ID]
     qualify schema
     qualify list
     qualify demo | case-study
@@ -113,6 +114,7 @@ def _run(args: argparse.Namespace) -> int:
             jobs=jobs,
             resume=args.resume,
             progress=not args.no_progress and sys.stderr.isatty(),
+            rerun=not args.no_rerun,
         )
         counts = outcome.counts
         resumed = f", {outcome.skipped} resumed" if outcome.skipped else ""
@@ -133,6 +135,29 @@ def _judge(args: argparse.Namespace) -> int:
         print(line)
     print(f"{args.folder}: {verdict.upper()} ({len(changed)} verdict(s) changed)")
     return EXIT_PASS if verdict == "pass" else EXIT_FAIL
+
+
+def _view(args: argparse.Namespace) -> int:
+    from qualify.sinks.recording import RECORDING_FILE
+
+    folder = args.folder
+    if args.run:
+        target = folder / "runs" / args.run / RECORDING_FILE
+    else:
+        target = folder / f"{folder.resolve().name}.rrd"
+    if not target.is_file():
+        what = f"run {args.run!r}" if args.run else "this campaign"
+        raise QualifyError(f"{target}: no Rerun recording of {what} (was it run with --no-rerun?)")
+    viewer = [sys.executable, "-m", "rerun_cli", str(target)]
+    if os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"):
+        os.execv(sys.executable, viewer)
+    port = str(args.port)
+    data = "rerun%2Bhttp%3A%2F%2Flocalhost%3A9876%2Fproxy"  # the viewer's own gRPC server
+    print(f"no display: open http://127.0.0.1:{port}?url={data} in a browser (Ctrl-C stops it)")
+    sys.stdout.flush()
+    serve = [*viewer, "--web-viewer", "--web-viewer-port", port, "--bind", "127.0.0.1"]
+    os.execv(sys.executable, serve)
+    return EXIT_PASS  # not reached
 
 
 def _schema(args: argparse.Namespace) -> int:
@@ -168,6 +193,7 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--jobs", type=int, default=None, help="worker processes (all cores)")
     run.add_argument("--resume", action="store_true", help="keep finished runs, do the rest")
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
+    run.add_argument("--no-rerun", action="store_true", help="write no Rerun recordings")
     run.add_argument(
         "--exit-zero",
         action="store_true",
@@ -183,6 +209,12 @@ def _parser() -> argparse.ArgumentParser:
     judge.add_argument("folder", type=Path, metavar="DIR", help="<out>/<campaign>")
     judge.add_argument("--campaign", type=Path, help="campaign file (default: the one recorded)")
     judge.set_defaults(handler=_judge)
+
+    view = commands.add_parser("view", help="open a campaign's Rerun recording in the viewer")
+    view.add_argument("folder", type=Path, metavar="DIR", help="<out>/<campaign>")
+    view.add_argument("--run", help="open this run's own recording")
+    view.add_argument("--port", type=int, default=9090, help="web viewer port without a display")
+    view.set_defaults(handler=_view)
 
     schema = commands.add_parser("schema", help="print the campaign JSON Schema")
     schema.add_argument("--markdown", action="store_true", help="the authoring reference instead")

@@ -25,7 +25,7 @@ ROOT = Path(__file__).resolve().parent.parent
 
 def _runs_without_timing(folder: Path) -> list[dict]:
     document = json.loads((folder / "results.json").read_text())
-    return [{k: v for k, v in r.items() if k != "wall_s"} for r in document["runs"]]
+    return [{k: v for k, v in r.items() if k not in ("wall_s", "timing")} for r in document["runs"]]
 
 
 def test_campaign_outputs_read_back(tmp_path: Path, capsys) -> None:
@@ -116,6 +116,12 @@ def test_killed_campaign_resumes_to_the_same_results(tmp_path: Path) -> None:
     result = subprocess.run([*command, "--resume"], capture_output=True, text=True, check=False)
     assert f"{finished} resumed" in result.stdout or f"{finished + 1} resumed" in result.stdout
     assert _runs_without_timing(out / "small") == _runs_without_timing(reference / "small")
+    from rerun.chunk import RrdReader
+
+    merged = RrdReader(out / "small" / "small.rrd").recordings()
+    assert sorted(e.recording_id for e in merged) == sorted(
+        r["id"] for r in _runs_without_timing(reference / "small")
+    )
 
 
 def test_judge_reports_changed_verdicts_without_simulating(tmp_path: Path, capsys) -> None:

@@ -93,6 +93,17 @@ class SimulationSpec(StrictModel):
     )
 
 
+class LoggingSpec(StrictModel):
+    """Rerun recordings of the runs (one file per run and one for the campaign)."""
+
+    rerun: bool = Field(True, description="Write Rerun recordings (`qualify run --no-rerun` too).")
+    rate_Hz: Positive = Field(
+        1000.0,
+        description="Logged samples per second per signal [Hz], min/max decimated so peaks "
+        "survive; the control rate logs every sample.",
+    )
+
+
 class SineTorqueReference(StrictModel):
     """A sinusoidal torque reference (instead of a load), e.g. for double-ten tests."""
 
@@ -205,6 +216,7 @@ class Campaign(StrictModel):
     simulation: SimulationSpec = Field(
         default_factory=SimulationSpec, description="Control rate, step, duration, storage."
     )
+    logging: LoggingSpec = Field(default_factory=LoggingSpec, description="Rerun recordings.")
     profiles: dict[Identifier, ProfileSpec] = Field(
         default_factory=dict, description="Named flight profiles (selected by the matrix)."
     )

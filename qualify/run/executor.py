@@ -28,6 +28,12 @@ from qualify.run.worker import RESULT_FILE, execute_run
 from qualify.sim import Scenario, simulate
 from qualify.sinks.files import read_json
 from qualify.sinks.junit import write_junit
+from qualify.sinks.recording import (
+    RECORDING_FILE,
+    RecordingOptions,
+    logging_disabled_by_environment,
+    merge_recordings,
+)
 from qualify.sinks.results import provenance, write_results
 
 MARKER = ".qualify-campaign"
@@ -55,9 +61,11 @@ def _prepare_folder(folder: Path, resume: bool) -> None:
     (folder / MARKER).touch()
 
 
-def _finished(folder: Path, spec: RunSpec) -> dict[str, Any] | None:
+def _finished(folder: Path, spec: RunSpec, recording: RecordingOptions) -> dict[str, Any] | None:
     path = folder / "runs" / spec.id / RESULT_FILE
     if not path.is_file():
+        return None
+    if recording.enabled and not (folder / "runs" / spec.id / RECORDING_FILE).is_file():
         return None
     try:
         record = read_json(path)
@@ -107,15 +115,24 @@ def run_campaign(
     jobs: int = 1,
     resume: bool = False,
     progress: bool = True,
+    rerun: bool = True,
 ) -> CampaignOutcome:
-    """Execute (or resume) every run, then write results.json and junit.xml."""
+    """Execute (or resume) every run, then write results.json, junit.xml and the recording.
+
+    ``rerun`` False (or the campaign's ``logging.rerun: false``, or RERUN=off)
+    writes no Rerun recordings.
+    """
     name = loaded.campaign.campaign.name
     folder = out / name
+    logging = loaded.campaign.logging
+    enabled = rerun and logging.rerun and not logging_disabled_by_environment()
+    recording = RecordingOptions(enabled=enabled, rate_Hz=logging.rate_Hz)
+    application_id = f"qualify-{name}"
     _prepare_folder(folder, resume)
     records: dict[int, dict[str, Any]] = {}
     pending = []
     for spec in specs:
-        done = _finished(folder, spec) if resume else None
+        done = _finished(folder, spec, recording) if resume else None
         if done is not None:
             records[spec.index] = done
         else:
@@ -135,13 +152,20 @@ def run_campaign(
 
     if jobs <= 1 or len(pending) <= 1:
         for spec in pending:
-            collect(execute_run(_spec_dict(spec), str(folder / "runs" / spec.id)))
+            run_dir = str(folder / "runs" / spec.id)
+            collect(execute_run(_spec_dict(spec), run_dir, application_id, recording))
     else:
         warm_up()
         context = multiprocessing.get_context("fork")  # workers inherit the compiled kernel
         with ProcessPoolExecutor(max_workers=jobs, mp_context=context) as pool:
             futures = [
-                pool.submit(execute_run, _spec_dict(spec), str(folder / "runs" / spec.id))
+                pool.submit(
+                    execute_run,
+                    _spec_dict(spec),
+                    str(folder / "runs" / spec.id),
+                    application_id,
+                    recording,
+                )
                 for spec in pending
             ]
             for future in as_completed(futures):
@@ -150,5 +174,8 @@ def run_campaign(
     runs = [records[i] for i in sorted(records)]
     document = campaign_document(loaded, runs)
     write_junit(folder / "junit.xml", name, runs)
+    if enabled:
+        parts = [folder / "runs" / r["id"] / RECORDING_FILE for r in runs]
+        merge_recordings([p for p in parts if p.is_file()], folder / f"{name}.rrd")
     write_results(folder / "results.json", document)
     return CampaignOutcome(name, folder, document["verdict"], document["counts"], skipped)

@@ -26,6 +26,7 @@ from qualify.rig.analysis import locked_torque_per_volt, zero_order_hold
 from qualify.sim import Scenario, SimOptions, simulate
 from qualify.sim.simulate import TorqueReference
 from qualify.sinks.files import atomic_write, write_json
+from qualify.sinks.recording import RECORDING_FILE, RecordingOptions, write_run_recording
 
 SIGNALS_FILE = "signals.parquet"
 BASELINE_FILE = "baseline.parquet"
@@ -122,10 +123,20 @@ def judge(
     return results
 
 
-def execute_run(spec: dict[str, Any], run_dir: str) -> dict[str, Any]:
-    """Run one specification and write its files; returns the run record (never raises)."""
+def execute_run(
+    spec: dict[str, Any],
+    run_dir: str,
+    application_id: str = "qualify",
+    recording: RecordingOptions | None = None,
+) -> dict[str, Any]:
+    """Run one specification and write its files; returns the run record (never raises).
+
+    ``recording`` None or disabled writes no Rerun recording.
+    """
     directory = Path(run_dir)
     start = time.perf_counter()
+    timing: dict[str, float] = {}
+    signals = None
     record: dict[str, Any] = {
         "id": spec["id"],
         "index": spec["index"],
@@ -137,18 +148,20 @@ def execute_run(spec: dict[str, Any], run_dir: str) -> dict[str, Any]:
         data = spec["data"]
         rig, controller, scenario, options, context = build(data)
         result = simulate(rig, controller, scenario, options)
+        signals = result.signals
         baseline = None
         if any(c["metric"] == "surplus_suppression_pct" for c in data["criteria"]):
             baseline = simulate(rig, OpenLoop(), scenario, options).signals
-            _write_parquet(
-                directory / BASELINE_FILE, baseline[["time_s", "torque_ref_Nm", "torque_load_Nm"]]
-            )
-        criteria = judge(data, result.signals, baseline, context)
+        timing["simulate_s"] = time.perf_counter() - start
+        criteria = judge(data, signals, baseline, context)
+        stored = time.perf_counter()
+        if baseline is not None:
+            columns = ["time_s", "torque_ref_Nm", "torque_load_Nm"]
+            _write_parquet(directory / BASELINE_FILE, baseline[columns])
         rate = data["simulation"]["control_rate_Hz"]
         every = round(rate / (data["simulation"].get("storage_rate_Hz") or rate))
-        _write_parquet(
-            directory / SIGNALS_FILE, result.signals.iloc[::every].reset_index(drop=True)
-        )
+        _write_parquet(directory / SIGNALS_FILE, signals.iloc[::every].reset_index(drop=True))
+        timing["store_s"] = time.perf_counter() - stored
         record.update(
             verdict=worst_verdict([c["verdict"] for c in criteria]),
             criteria=criteria,
@@ -164,6 +177,22 @@ def execute_run(spec: dict[str, Any], run_dir: str) -> dict[str, Any]:
             criteria=[],
             error=f"{type(exc).__name__}: {exc} (at {Path(last.filename).name}:{last.lineno})",
         )
+    if recording is not None and recording.enabled:
+        logged = time.perf_counter()
+        try:
+            write_run_recording(
+                directory / RECORDING_FILE,
+                application_id,
+                record,
+                spec["data"],
+                signals,
+                spec["data"]["simulation"]["control_rate_Hz"],
+                recording,
+            )
+        except Exception as exc:  # the run's results stand; say why its recording is missing
+            record["recording_error"] = f"{type(exc).__name__}: {exc}"
+        timing["log_s"] = time.perf_counter() - logged
     record["wall_s"] = time.perf_counter() - start
+    record["timing"] = timing
     write_json(directory / RESULT_FILE, record)
     return record

@@ -1,0 +1,156 @@
+"""Rerun recordings read back: signals against the stored signals, blueprint, ids, merge."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from rerun.chunk import RrdReader
+
+from qualify.cli import main
+from qualify.sinks.recording import CHANNELS, DERIVED, minmax_indices
+
+CAMPAIGN = """\
+campaign: {name: logged}
+seed: 5
+simulation: {duration_s: 0.6}
+logging: {rate_Hz: 1000}
+actuator: coupled
+profiles: {sine: {type: sine, amplitude_deg: 4, frequency_Hz: 2}}
+loads: {spring: {type: proportional, gradient_Nm_per_deg: 8}}
+controllers: {afsmc: {type: afsmc}, pid: {type: pid_ff}}
+criteria:
+  - {id: TT-2, metric: torque_max_Nm, limit: 0.5 Nm, window: {start_s: 0.1}}
+  - {id: PT-2, metric: position_max_deg, limit: 0.01 deg, window: {start_s: 0.1}}
+"""
+
+
+@pytest.fixture(scope="module")
+def campaign_folder(tmp_path_factory) -> Path:
+    folder = tmp_path_factory.mktemp("recordings")
+    (folder / "logged.yaml").write_text(CAMPAIGN)
+    main(["run", str(folder / "logged.yaml"), "--out", str(folder / "out"), "--jobs", "2"])
+    return folder / "out" / "logged"
+
+
+def _series(path: Path, recording_id: str) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """entity -> (time [ns], value) of every time series in one recording, sorted by time."""
+    reader = RrdReader(path)
+    entry = next(e for e in reader.recordings() if e.recording_id == recording_id)
+    parts: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}
+    for chunk in reader.stream(store=entry).filter(is_static=False):
+        batch = chunk.to_record_batch()
+        if "Scalars:scalars" not in batch.schema.names:
+            continue
+        t = batch.column("time").to_numpy().astype("int64")
+        v = np.array([x[0] for x in batch.column("Scalars:scalars").to_pylist()])
+        parts.setdefault(chunk.entity_path, []).append((t, v))
+    out = {}
+    for entity, pieces in parts.items():
+        t = np.concatenate([p[0] for p in pieces])
+        v = np.concatenate([p[1] for p in pieces])
+        order = np.argsort(t, kind="stable")
+        out[entity] = (t[order], v[order])
+    return out
+
+
+def test_every_logged_signal_round_trips_against_the_stored_signals(campaign_folder: Path) -> None:
+    run = "afsmc"
+    signals = pd.read_parquet(campaign_folder / "runs" / run / "signals.parquet")  # control rate
+    logged = _series(campaign_folder / "runs" / run / "recording.rrd", run)
+    expected = {
+        entity: signals[column].to_numpy() * factor for entity, column, _, factor in CHANNELS
+    }
+    expected |= {entity: compute(signals) for entity, (_, compute) in DERIVED.items()}
+    for column in (c for c in signals.columns if c.startswith("ctrl_")):
+        expected[f"/controller/{column.removeprefix('ctrl_')}"] = signals[column].to_numpy()
+    for entity, full in expected.items():
+        t, v = logged[entity]
+        index = np.round(t / 1e5).astype(int)  # 10 kHz grid
+        assert np.array_equal(v, full[index]), entity  # bit-exact samples of the signal
+        assert full.max() in v and full.min() in v, f"{entity}: a peak was lost"
+        assert 0.9 * 1000 * 0.6 <= len(t) <= 1.1 * 1000 * 0.6 + 2  # about 1 kHz
+    assert len(expected) >= 20
+
+
+def test_minmax_decimation_keeps_extremes_in_time_order() -> None:
+    values = np.sin(np.linspace(0, 20, 1001)) + np.where(np.arange(1001) == 517, 5.0, 0.0)
+    keep = minmax_indices(values, 20)
+    assert np.all(np.diff(keep) > 0) and 517 in keep
+    assert keep.size <= 2 * (1001 // 20) + 2
+
+
+def test_recordings_carry_ids_properties_blueprint_and_markers(campaign_folder: Path) -> None:
+    document = json.loads((campaign_folder / "results.json").read_text())
+    reader = RrdReader(campaign_folder / "logged.rrd")
+    recordings = reader.recordings()
+    assert sorted(e.recording_id for e in recordings) == sorted(r["id"] for r in document["runs"])
+    assert {e.application_id for e in recordings} == {"qualify-logged"}
+    assert reader.blueprints() and all(
+        b.application_id == "qualify-logged" for b in reader.blueprints()
+    )
+    for run in document["runs"]:
+        single = RrdReader(campaign_folder / "runs" / run["id"] / "recording.rrd")
+        entry = single.recordings()[0]
+        assert entry.recording_id == run["id"] and single.blueprints()
+        static = {
+            c.entity_path: c.to_record_batch()
+            for c in single.stream(store=entry).filter(is_static=True)
+        }
+        properties = static["/__properties/run"]
+        assert properties.column("verdict").to_pylist()[0] == [run["verdict"]]
+        assert "/meta/specification" in static and "/meta/run" in static
+        markers = [
+            c.to_record_batch()
+            for c in single.stream(store=entry).filter(content="/criteria", is_static=False)
+        ]
+        times = sorted(t for b in markers for t in b.column("time").to_numpy().astype("int64"))
+        worst = sorted(round(c["time_s"] * 1e9) for c in run["criteria"] if c["time_s"] is not None)
+        assert times == worst
+
+
+def test_rerun_verifies_the_campaign_file(campaign_folder: Path) -> None:
+    result = subprocess.run(
+        [sys.executable, "-m", "rerun_cli", "rrd", "verify", str(campaign_folder / "logged.rrd")],
+        capture_output=True,
+        text=True,
+        check=False,
+    )
+    assert result.returncode == 0, result.stderr[-2000:]
+
+
+def test_a_campaign_without_logging_still_gives_results(tmp_path: Path) -> None:
+    (tmp_path / "quiet.yaml").write_text(
+        CAMPAIGN.replace("logging: {rate_Hz: 1000}", "logging: {rerun: false}")
+    )
+    main(["run", str(tmp_path / "quiet.yaml"), "--out", str(tmp_path / "a"), "--jobs", "1"])
+    (tmp_path / "loud.yaml").write_text(CAMPAIGN)
+    main(
+        [
+            "run",
+            str(tmp_path / "loud.yaml"),
+            "--out",
+            str(tmp_path / "b"),
+            "--jobs",
+            "1",
+            "--no-rerun",
+        ]
+    )
+    for folder in (tmp_path / "a" / "logged", tmp_path / "b" / "logged"):
+        assert (folder / "results.json").is_file()
+        assert not list(folder.rglob("*.rrd"))
+
+
+def test_view_without_a_recording_is_a_clear_error(tmp_path: Path, capsys) -> None:
+    (tmp_path / "quiet.yaml").write_text(
+        CAMPAIGN.replace("logging: {rate_Hz: 1000}", "logging: {rerun: false}")
+    )
+    main(["run", str(tmp_path / "quiet.yaml"), "--out", str(tmp_path / "out"), "--jobs", "1"])
+    capsys.readouterr()
+    assert main(["view", str(tmp_path / "out" / "logged")]) == 2
+    assert "no Rerun recording" in capsys.readouterr().err
