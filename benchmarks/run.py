@@ -7,6 +7,10 @@ Writes ``bench/results.json`` and prints a table. Measured now:
 - ``single_run_rtf``: simulated seconds per wall second of one 10 s run of the
   full coupled rig: the seed's case study (actuator under test with its servo,
   LuGre friction on, the AFSMC at 10 kHz, 10 Nm/deg load), median of repeats.
+- ``campaign_100``: a 100-run Monte Carlo of that case study on 2 workers,
+  Rerun logging at 1 kHz and signals stored at 1 kHz: wall time, the time
+  split into simulate / store / log (summed over runs), the recording's size
+  per simulated second.
 """
 
 from __future__ import annotations
@@ -15,6 +19,7 @@ import json
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -61,16 +66,63 @@ def single_run_wall_s() -> list[float]:
     return times
 
 
+CAMPAIGN_100 = """
+campaign: {name: bench-100}
+seed: 1
+simulation: {storage_rate_Hz: 1000}
+logging: {rate_Hz: 1000}
+actuator: coupled
+profiles: {manoeuvre: {type: manoeuvre}}
+loads: {spring: {type: proportional, gradient_Nm_per_deg: 10}}
+controllers: {afsmc: {type: afsmc}}
+criteria: [{id: TT-1, metric: torque_rms_pct, limit: 1.0, window: {start_s: 0.5}}]
+monte_carlo:
+  runs: 100
+  dispersions: {rig.shaft.stiffness_Nm_per_rad: {distribution: normal, sigma_pct: 7}}
+"""
+
+
+def campaign_100() -> dict[str, float]:
+    """Wall time and time split of a 100-run campaign with logging, on 2 workers."""
+    from qualify.campaign.expand import expand
+    from qualify.campaign.loader import load_campaign
+    from qualify.run.executor import run_campaign
+
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "bench.yaml"
+        path.write_text(CAMPAIGN_100)
+        loaded = load_campaign(path)
+        start = time.perf_counter()
+        run_campaign(loaded, expand(loaded), Path(tmp) / "out", jobs=2, progress=False)
+        wall = time.perf_counter() - start
+        folder = Path(tmp) / "out" / "bench-100"
+        runs = json.loads((folder / "results.json").read_text())["runs"]
+        split = {
+            k: sum(r["timing"].get(k, 0.0) for r in runs)
+            for k in ("simulate_s", "store_s", "log_s")
+        }
+        sizes = [(folder / "runs" / r["id"] / "recording.rrd").stat().st_size for r in runs]
+        return {
+            "wall_s": wall,
+            **split,
+            "log_over_simulate": split["log_s"] / split["simulate_s"],
+            "recording_bytes_per_simulated_s": statistics.mean(sizes) / DURATION_S,
+            "merged_recording_bytes": (folder / "bench-100.rrd").stat().st_size,
+        }
+
+
 def main() -> None:
     """Run the benchmarks, print a table, write bench/results.json."""
     cold = cold_start_s()
     walls = single_run_wall_s()
     median = statistics.median(walls)
+    campaign = campaign_100()
     results = {
         "single_run_rtf": DURATION_S / median,
         "single_run_wall_s": median,
         "single_run_wall_s_all": walls,
         "cold_start_s": cold,
+        "campaign_100": campaign,
         "numpy": np.__version__,
     }
     OUT.parent.mkdir(parents=True, exist_ok=True)
@@ -79,6 +131,12 @@ def main() -> None:
     print(f"{'one 10 s coupled run, wall [s]':<34} {median:>12.4f}")
     print(f"{'real-time factor [sim s / wall s]':<34} {results['single_run_rtf']:>12.1f}")
     print(f"{'cold start + one run, cached [s]':<34} {cold:>12.3f}")
+    print(f"{'100-run campaign, 2 workers [s]':<34} {campaign['wall_s']:>12.2f}")
+    for key in ("simulate_s", "store_s", "log_s"):
+        print(f"{'  summed over runs: ' + key:<34} {campaign[key]:>12.2f}")
+    print(f"{'  logging / simulation time':<34} {campaign['log_over_simulate']:>12.2f}")
+    kb = campaign["recording_bytes_per_simulated_s"] / 1e3
+    print(f"{'  recording [kB / simulated s]':<34} {kb:>12.1f}")
     print(f"written to {OUT}")
 
 
