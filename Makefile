@@ -4,7 +4,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
 
-.PHONY: qualify test bench lint format clean
+.PHONY: qualify test bench lint format clean browser
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -15,8 +15,14 @@ $(STAMP): pyproject.toml
 qualify: $(STAMP)
 	$(VENV)/bin/qualify run campaigns/*.yaml --out reports --exit-zero
 
-test: $(STAMP)
+test: $(STAMP) browser
 	$(PY) -m pytest
+
+# The report tests drive Debian's Chromium (Playwright never downloads a browser here).
+browser:
+	@command -v chromium >/dev/null 2>&1 || { \
+	  echo "installing chromium for the report tests (apt-get)"; \
+	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium; }
 
 bench: $(STAMP)
 	$(PY) -m benchmarks.run
@@ -30,5 +36,5 @@ format: $(STAMP)
 	$(VENV)/bin/ruff format .
 
 clean:
-	rm -rf $(VENV) reports bench .pytest_cache .ruff_cache
+	rm -rf $(VENV) reports bench test-artifacts .pytest_cache .ruff_cache
 	find . -name __pycache__ -prune -exec rm -rf {} +

@@ -4,6 +4,7 @@
     qualify validate CAMPAIGN.yaml...
     qualify judge DIR [--campaign FILE]
     qualify view DIR [--run ID]
+    qualify report DIR
     qualify schema
     qualify list
     qualify demo | case-study
@@ -124,6 +125,9 @@ def _run(args: argparse.Namespace) -> int:
         print(f"{outcome.name}: {verdict} ({tally}; {elapsed:.1f} s) -> {outcome.folder}")
         if outcome.verdict != "pass":
             status = EXIT_FAIL
+    from qualify.sinks.report import render_index
+
+    print(f"reports: {render_index(args.out)}")
     return EXIT_PASS if args.exit_zero else status
 
 
@@ -158,6 +162,15 @@ def _view(args: argparse.Namespace) -> int:
     serve = [*viewer, "--web-viewer", "--web-viewer-port", port, "--bind", "127.0.0.1"]
     os.execv(sys.executable, serve)
     return EXIT_PASS  # not reached
+
+
+def _report(args: argparse.Namespace) -> int:
+    from qualify.sinks.report import render_campaign_report, render_index
+
+    page = render_campaign_report(args.folder, jobs=args.jobs or os.cpu_count() or 1)
+    render_index(args.folder.resolve().parent)
+    print(f"{args.folder}: report written to {page}")
+    return EXIT_PASS
 
 
 def _schema(args: argparse.Namespace) -> int:
@@ -209,6 +222,13 @@ def _parser() -> argparse.ArgumentParser:
     judge.add_argument("folder", type=Path, metavar="DIR", help="<out>/<campaign>")
     judge.add_argument("--campaign", type=Path, help="campaign file (default: the one recorded)")
     judge.set_defaults(handler=_judge)
+
+    report = commands.add_parser(
+        "report", help="re-render a campaign's HTML report from its results"
+    )
+    report.add_argument("folder", type=Path, metavar="DIR", help="<out>/<campaign>")
+    report.add_argument("--jobs", type=int, default=None, help="worker processes (all cores)")
+    report.set_defaults(handler=_report)
 
     view = commands.add_parser("view", help="open a campaign's Rerun recording in the viewer")
     view.add_argument("folder", type=Path, metavar="DIR", help="<out>/<campaign>")

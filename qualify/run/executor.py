@@ -34,6 +34,7 @@ from qualify.sinks.recording import (
     logging_disabled_by_environment,
     merge_recordings,
 )
+from qualify.sinks.report import render_campaign_report
 from qualify.sinks.results import provenance, write_results
 
 MARKER = ".qualify-campaign"
@@ -91,6 +92,23 @@ def campaign_document(loaded: LoadedCampaign, runs: list[dict[str, Any]]) -> dic
         for k in c.criteria
     ]
     statistics = [criterion_statistics(k, runs) for k in criteria]
+    configuration = {
+        "simulation": {
+            "actuator": c.actuator,
+            **c.simulation.model_dump(mode="json"),
+            "substeps": c.simulation.substeps or "automatic (h x fastest mode <= 1)",
+        },
+        "rig": loaded.rig.model_dump(mode="json"),
+        "controllers": {n: m.model_dump(mode="json") for n, m in c.controllers.items()},
+        "loads": {n: m.model_dump(mode="json") for n, m in c.loads.items()} or None,
+        "profiles": {n: m.model_dump(mode="json") for n, m in c.profiles.items()} or None,
+        "torque_reference": c.torque_reference.model_dump(mode="json")
+        if c.torque_reference
+        else None,
+        "matrix": c.matrix or None,
+        "monte_carlo": c.monte_carlo.model_dump(mode="json") if c.monte_carlo else None,
+        "logging": c.logging.model_dump(mode="json"),
+    }
     verdict = campaign_verdict(statistics, runs)
     counts = {v: sum(r["verdict"] == v for r in runs) for v in ("pass", "fail", "error")}
     return {
@@ -102,6 +120,7 @@ def campaign_document(loaded: LoadedCampaign, runs: list[dict[str, Any]]) -> dic
         "verdict": verdict,
         "counts": counts,
         "provenance": provenance(loaded.path.resolve(), loaded.sha256, c.seed),
+        "configuration": configuration,
         "criteria": criteria,
         "statistics": statistics,
         "runs": runs,
@@ -178,4 +197,5 @@ def run_campaign(
         parts = [folder / "runs" / r["id"] / RECORDING_FILE for r in runs]
         merge_recordings([p for p in parts if p.is_file()], folder / f"{name}.rrd")
     write_results(folder / "results.json", document)
+    render_campaign_report(folder, jobs=jobs)
     return CampaignOutcome(name, folder, document["verdict"], document["counts"], skipped)

@@ -19,6 +19,7 @@ from qualify.run.executor import campaign_document
 from qualify.run.worker import BASELINE_FILE, RESULT_FILE, SIGNALS_FILE, build, judge
 from qualify.sinks.files import read_json
 from qualify.sinks.junit import write_junit
+from qualify.sinks.report import render_campaign_report
 from qualify.sinks.results import write_results
 
 
@@ -61,4 +62,5 @@ def judge_folder(folder: Path, campaign_file: Path | None = None) -> tuple[list[
     document = campaign_document(loaded, runs)
     write_junit(folder / "junit.xml", loaded.campaign.campaign.name, runs)
     write_results(results_path, document)
+    render_campaign_report(folder)
     return changed, document["verdict"]

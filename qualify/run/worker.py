@@ -31,6 +31,7 @@ from qualify.sinks.recording import RECORDING_FILE, RecordingOptions, write_run_
 SIGNALS_FILE = "signals.parquet"
 BASELINE_FILE = "baseline.parquet"
 RESULT_FILE = "result.json"
+SPEC_FILE = "spec.json"
 _CONTROLLER = TypeAdapter(ControllerSpec)
 _LOAD = TypeAdapter(LoadSpec)
 _PROFILE = TypeAdapter(ProfileSpec)
@@ -146,6 +147,7 @@ def execute_run(
     }
     try:
         data = spec["data"]
+        write_json(directory / SPEC_FILE, data)
         rig, controller, scenario, options, context = build(data)
         result = simulate(rig, controller, scenario, options)
         signals = result.signals

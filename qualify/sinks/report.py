@@ -1,0 +1,436 @@
+"""HTML qualification reports rendered from stored results (never re-simulating).
+
+    <out>/index.html                      every campaign, verdict, counts
+    <out>/<campaign>/index.html           cover, criteria, Monte Carlo, run matrix, deviations,
+                                          configuration, provenance, manifest, sign-off
+    <out>/<campaign>/manifest.html        every artifact with size and SHA-256
+    <out>/<campaign>/runs/<id>/index.html one page per run with its plots
+
+Templates live in ``templates/`` (Jinja2, autoescaped). Pages need no network:
+styles, scripts and SVG plots are inline.
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+import hashlib
+import math
+from concurrent.futures import ProcessPoolExecutor
+from pathlib import Path
+from typing import Any
+
+import jinja2
+import numpy as np
+import pandas as pd
+
+from qualify import __version__
+from qualify.evaluate.criteria import METRICS
+from qualify.evaluate.metrics import phasor
+from qualify.sinks.files import atomic_write, read_json
+from qualify.sinks.plots import Band, Chart, Series, histogram, render
+from qualify.sinks.recording import RECORDING_FILE
+
+TEMPLATES = Path(__file__).resolve().parent.parent.parent / "templates"
+SIGNALS_FILE = "signals.parquet"
+MANIFEST_ON_INDEX = 60
+_VERDICT_WORDS = {
+    "pass": "PASS: all criteria met",
+    "fail": "FAIL: criteria not met",
+    "error": "ERROR: runs did not complete",
+}
+
+
+def _environment() -> jinja2.Environment:
+    return jinja2.Environment(
+        loader=jinja2.FileSystemLoader(TEMPLATES),
+        autoescape=jinja2.select_autoescape(["html"], default=True),
+        undefined=jinja2.StrictUndefined,
+        trim_blocks=True,
+        lstrip_blocks=True,
+    )
+
+
+def _write(path: Path, text: str) -> None:
+    atomic_write(path, lambda handle: handle.write(text.encode()))
+
+
+def _num(value: float | None, unit: str = "") -> str:
+    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+        return "n/a" if value is None else str(value)
+    text = f"{value:.4g}"
+    return f"{text} {unit}".strip()
+
+
+def _flatten(tree: Any, prefix: str = "") -> list[tuple[str, str]]:
+    if isinstance(tree, dict):
+        rows = []
+        for key, value in tree.items():
+            rows += _flatten(value, f"{prefix}.{key}" if prefix else str(key))
+        return rows
+    if isinstance(tree, list) and tree and isinstance(tree[0], dict):
+        return [row for i, item in enumerate(tree) for row in _flatten(item, f"{prefix}[{i}]")]
+    return [(prefix, str(tree))]
+
+
+def _limit_text(metric: str, limit: float, unit: str) -> str:
+    return f"{'<=' if METRICS[metric].sense == 'max' else '>='} {_num(limit, unit)}"
+
+
+def _window_text(window: dict[str, Any]) -> str:
+    end = window["end_s"] if window["end_s"] is not None else "end"
+    return f"{window['start_s']:g} to {end}"
+
+
+def _generated() -> str:
+    return dt.datetime.now(dt.UTC).isoformat(timespec="seconds")
+
+
+# ----------------------------------------------------------------------------- run pages
+
+
+def _limit_band(criteria: list[dict], metrics: tuple[str, ...], end: float, scale: float = 1.0):
+    bands = []
+    for c in criteria:
+        if c["metric"] in metrics and c["limit"] is not None:
+            start = c.get("start_s", 0.0) or 0.0
+            stop = c.get("end_s") or end
+            limit = c["limit"] * scale
+            bands.append(Band(start, stop, -limit, limit, f"{c['id']}: +-{c['limit']:g}"))
+    return bands
+
+
+def run_charts(signals: pd.DataFrame, record: dict[str, Any], spec: dict[str, Any]) -> list[str]:
+    """The run page's plots: torque, torque error with limits, position, position error, effort."""
+    t = signals.time_s.to_numpy()
+    end = float(t[-1]) if t.size else 0.0
+    by_id = {c["id"]: c for c in spec.get("criteria", [])}
+    criteria = [{**by_id.get(c["id"], {}), **c} for c in record.get("criteria", [])]
+    worst = [
+        (c["time_s"], f"{c['id']} worst")
+        for c in criteria
+        if c.get("time_s") is not None and c["verdict"] != "pass"
+    ]
+    torque_error = (signals.torque_load_Nm - signals.torque_ref_Nm).to_numpy()
+    peak = float(signals.torque_ref_Nm.abs().max()) or 1.0
+    bands = _limit_band(criteria, ("torque_max_Nm", "surplus_peak_Nm"), end)
+    bands += _limit_band(criteria, ("torque_max_pct",), end, peak / 100.0)
+    deg = 180.0 / math.pi
+    charts = [
+        Chart(
+            "Torque: reference and load",
+            "time [s]",
+            "torque [Nm]",
+            [
+                Series(t, signals.torque_ref_Nm.to_numpy(), "T_r", dashed=True),
+                Series(t, signals.torque_load_Nm.to_numpy(), "T_L"),
+            ],
+            vlines=worst,
+        ),
+        Chart(
+            "Torque error and its limits",
+            "time [s]",
+            "T_L - T_r [Nm]",
+            [Series(t, torque_error, "T_L - T_r")],
+            bands=bands,
+            vlines=worst,
+        ),
+        Chart(
+            "Actuator: command and position",
+            "time [s]",
+            "angle [deg]",
+            [
+                Series(t, signals.theta_cmd_rad.to_numpy() * deg, "theta_cmd", dashed=True),
+                Series(t, signals.theta_a_rad.to_numpy() * deg, "theta_a"),
+            ],
+            vlines=worst,
+        ),
+        Chart(
+            "Position error and its limits",
+            "time [s]",
+            "theta_a - theta_cmd [deg]",
+            [Series(t, (signals.theta_a_rad - signals.theta_cmd_rad).to_numpy() * deg, "error")],
+            bands=_limit_band(criteria, ("position_max_deg",), end),
+            vlines=worst,
+        ),
+        Chart("Controller effort", "time [s]", "u [V]", [Series(t, signals.u_V.to_numpy(), "u")]),
+    ]
+    return [render(chart) for chart in charts]
+
+
+def render_run_page(folder: Path, campaign: str, record: dict[str, Any]) -> None:
+    """``runs/<id>/index.html`` of one run."""
+    run_dir = folder / "runs" / record["id"]
+    spec = read_json(run_dir / "spec.json") if (run_dir / "spec.json").is_file() else {}
+    charts: list[str] = []
+    if (run_dir / SIGNALS_FILE).is_file():
+        charts = run_charts(pd.read_parquet(run_dir / SIGNALS_FILE), record, spec)
+    criteria = [
+        {
+            **c,
+            "value_text": _num(c["value"], c["unit"]),
+            "limit_text": _limit_text(c["metric"], c["limit"], c["unit"]),
+            "margin_text": _num(c["margin"], c["unit"]),
+            "time_text": _num(c.get("time_s")),
+        }
+        for c in record.get("criteria", [])
+    ]
+    parameters = [("seed", str(record["seed"]))] + [
+        (k, str(v)) for k, v in record.get("parameters", {}).items()
+    ]
+    parameters += _flatten({k: v for k, v in spec.items() if k not in ("criteria",)})
+    html = (
+        _environment()
+        .get_template("run.html")
+        .render(
+            campaign=campaign,
+            run=record,
+            criteria=criteria,
+            failed=[c for c in criteria if c["verdict"] == "fail" and c.get("time_s") is not None],
+            charts=charts,
+            parameters=parameters,
+            recording=(run_dir / RECORDING_FILE).is_file(),
+            view_command=f"qualify view {folder} --run {record['id']}",
+            version=__version__,
+            generated=_generated(),
+        )
+    )
+    _write(run_dir / "index.html", html)
+
+
+def _render_run_page_job(args: tuple[str, str, dict[str, Any]]) -> None:
+    folder, campaign, record = args
+    render_run_page(Path(folder), campaign, record)
+
+
+# ----------------------------------------------------------------------------- campaign page
+
+
+def _manifest(folder: Path) -> list[dict[str, Any]]:
+    files = []
+    for path in sorted(folder.rglob("*")):
+        if not path.is_file() or path.suffix == ".html" or path.name.startswith("."):
+            continue
+        digest = hashlib.sha256()
+        with path.open("rb") as handle:
+            for block in iter(lambda: handle.read(1 << 20), b""):
+                digest.update(block)
+        files.append(
+            {
+                "path": str(path.relative_to(folder)),
+                "size": path.stat().st_size,
+                "sha256": digest.hexdigest(),
+            }
+        )
+    return files
+
+
+def _bode(document: dict[str, Any], folder: Path) -> list[str]:
+    """Amplitude ratio and phase per run for campaigns with a sinusoidal torque reference."""
+    reference = (document.get("configuration") or {}).get("torque_reference")
+    if not reference:
+        return []
+    by_controller: dict[str, list[tuple[float, complex]]] = {}
+    for run in document["runs"]:
+        path = folder / "runs" / run["id"] / SIGNALS_FILE
+        spec_path = folder / "runs" / run["id"] / "spec.json"
+        if not path.is_file() or not spec_path.is_file():
+            continue
+        frequency = read_json(spec_path)["torque_reference"]["frequency_Hz"]
+        signals = pd.read_parquet(path)
+        window = signals[signals.time_s >= 0.4] if signals.time_s.iloc[-1] > 0.8 else signals
+        t = window.time_s.to_numpy()
+        ratio = phasor(t, window.torque_load_Nm.to_numpy(), frequency) / phasor(
+            t, window.torque_ref_Nm.to_numpy(), frequency
+        )
+        by_controller.setdefault(run["parameters"].get("controller", "run"), []).append(
+            (frequency, ratio)
+        )
+    if not by_controller:
+        return []
+    gains, phases = [], []
+    for name, points in by_controller.items():
+        points.sort()
+        f = np.array([p[0] for p in points])
+        h = np.array([p[1] for p in points])
+        gains.append(Series(f, np.abs(h), name, markers=True))
+        phases.append(Series(f, np.degrees(np.angle(h)), name, markers=True))
+    f_all = np.concatenate([s.x for s in gains])
+    lo, hi = float(f_all.min()), float(f_all.max())
+    return [
+        render(
+            Chart(
+                "Amplitude ratio |T_L / T_r|",
+                "frequency [Hz]",
+                "ratio",
+                gains,
+                bands=[Band(lo, hi, 0.9, 1.1, "double-ten: +-10 %")],
+                log_x=True,
+            )
+        ),
+        render(
+            Chart(
+                "Phase of T_L / T_r",
+                "frequency [Hz]",
+                "phase [deg]",
+                phases,
+                bands=[Band(lo, hi, -10.0, 10.0, "double-ten: +-10 deg")],
+                log_x=True,
+            )
+        ),
+    ]
+
+
+def render_campaign_report(folder: Path, jobs: int = 1) -> Path:
+    """Render a campaign's report (and its run pages) from its stored results."""
+    results_path = folder / "results.json"
+    if not results_path.is_file():
+        from qualify.errors import QualifyError
+
+        raise QualifyError(f"{folder}: no results.json; expected <out>/<campaign>")
+    document = read_json(results_path)
+    name = document["campaign"]["name"]
+    runs = document["runs"]
+    jobs_args = [(str(folder), name, r) for r in runs]
+    if jobs > 1 and len(runs) > 8:
+        with ProcessPoolExecutor(max_workers=jobs) as pool:
+            list(pool.map(_render_run_page_job, jobs_args, chunksize=16))
+    else:
+        for job in jobs_args:
+            _render_run_page_job(job)
+
+    criteria = {c["id"]: c for c in document["criteria"]}
+    statistics = []
+    for s in document["statistics"]:
+        c = criteria[s["id"]]
+        sense = METRICS[s["metric"]].sense
+        worst = s.get("worst")
+        margin = (
+            None
+            if worst is None
+            else (s["limit"] - worst if sense == "max" else worst - s["limit"])
+        )
+        window = c["window"]
+        statistics.append(
+            {
+                **s,
+                "requirement": c.get("requirement", ""),
+                "sense_words": "upper limit" if sense == "max" else "lower limit",
+                "limit_text": _limit_text(s["metric"], s["limit"], s["unit"]),
+                "window": _window_text(window),
+                "worst_text": _num(worst, s["unit"])
+                + (f" ({s['worst_run']})" if s.get("worst_run") else ""),
+                "margin_text": _num(margin, s["unit"]),
+            }
+        )
+    parameter_names = sorted({k for r in runs for k in r.get("parameters", {})})
+    rows = []
+    for r in runs:
+        by_id = {c["id"]: c for c in r.get("criteria", [])}
+        cells = []
+        for s in statistics:
+            c = by_id.get(s["id"])
+            if c is None or c["value"] is None:
+                cells.append(
+                    {
+                        "text": "n/a",
+                        "verdict": "error" if r["verdict"] == "error" else "",
+                        "sort": "NaN",
+                    }
+                )
+            else:
+                cells.append(
+                    {"text": f"{c['value']:.4g}", "verdict": c["verdict"], "sort": repr(c["value"])}
+                )
+        texts = {
+            p: (f"{v:.4g}" if isinstance(v, float) else str(v))
+            for p, v in r.get("parameters", {}).items()
+        }
+        rows.append(
+            {**r, "cells": cells, "parameter_texts": {p: texts.get(p, "") for p in parameter_names}}
+        )
+    histograms = []
+    if len(runs) > 1 and document.get("configuration", {}).get("monte_carlo"):
+        for s in statistics:
+            values = np.array(
+                [
+                    c["value"]
+                    for r in runs
+                    for c in r.get("criteria", [])
+                    if c["id"] == s["id"] and c["value"] is not None
+                ],
+                dtype=float,
+            )
+            title = f"{s['id']}: {s['metric']} (yield {s['yield_pct']:.1f} %)"
+            histograms.append(histogram(values, s["limit"], title, f"{s['metric']} [{s['unit']}]"))
+    provenance = document["provenance"]
+    provenance_rows = [(k, v) for k, v in _flatten(provenance)]
+    configuration = [
+        {"title": title, "rows": _flatten(document.get("configuration", {}).get(key) or {})}
+        for key, title in (
+            ("simulation", "Solver, rates and actuator mode"),
+            ("rig", "Rig and actuator under test"),
+            ("controllers", "Torque controllers"),
+            ("loads", "Load calculators"),
+            ("profiles", "Profiles"),
+            ("torque_reference", "Torque reference"),
+            ("matrix", "Run matrix"),
+            ("monte_carlo", "Monte Carlo"),
+        )
+        if document.get("configuration", {}).get(key) is not None
+    ]
+    manifest = _manifest(folder)
+    total = sum(f["size"] for f in manifest)
+    env = _environment()
+    report_id = f"{name}-{provenance['campaign_sha256'][:8]}-{provenance['date_utc'][:10]}"
+    html = env.get_template("campaign.html").render(
+        campaign=document["campaign"],
+        report_id=report_id,
+        provenance=provenance,
+        provenance_rows=provenance_rows,
+        verdict=document["verdict"],
+        verdict_words=_VERDICT_WORDS[document["verdict"]],
+        counts=document["counts"],
+        statistics=statistics,
+        runs=rows,
+        parameter_names=parameter_names,
+        histograms=histograms,
+        bode=_bode(document, folder),
+        deviations=[r for r in runs if r["verdict"] == "error" and r.get("error")],
+        configuration=configuration,
+        manifest=manifest[:MANIFEST_ON_INDEX],
+        manifest_more=len(manifest) > MANIFEST_ON_INDEX,
+        manifest_count=len(manifest),
+        manifest_total=f"{total / 1e6:.1f} MB",
+        version=__version__,
+        generated=_generated(),
+    )
+    _write(folder / "index.html", html)
+    manifest_page = env.get_template("manifest.html").render(
+        campaign=name, manifest=manifest, version=__version__, generated=_generated()
+    )
+    _write(folder / "manifest.html", manifest_page)
+    return folder / "index.html"
+
+
+def render_index(out: Path) -> Path:
+    """``<out>/index.html`` listing every campaign folder that has results."""
+    campaigns = []
+    for results in sorted(out.glob("*/results.json")):
+        document = read_json(results)
+        campaigns.append(
+            {
+                "name": document["campaign"]["name"],
+                "description": document["campaign"]["description"],
+                "verdict": document["verdict"],
+                "counts": document["counts"],
+                "date": document["provenance"]["date_utc"],
+                "link": f"{results.parent.name}/index.html",
+            }
+        )
+    html = (
+        _environment()
+        .get_template("index.html")
+        .render(campaigns=campaigns, version=__version__, generated=_generated())
+    )
+    _write(out / "index.html", html)
+    return out / "index.html"
