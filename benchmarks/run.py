@@ -7,6 +7,9 @@ Writes ``bench/results.json`` and prints a table. Measured now:
 - ``single_run_rtf``: simulated seconds per wall second of one 10 s run of the
   full coupled rig: the seed's case study (actuator under test with its servo,
   LuGre friction on, the AFSMC at 10 kHz, 10 Nm/deg load), median of repeats.
+- ``report_1000``: the HTML report of a 1000-run campaign (1 s runs, no
+  logging): render time per run on 2 workers, size of the campaign's
+  index.html, and its load time in headless Chromium when available.
 - ``campaign_100``: a 100-run Monte Carlo of that case study on 2 workers,
   Rerun logging at 1 kHz and signals stored at 1 kHz: wall time, the time
   split into simulate / store / log (summed over runs), the recording's size
@@ -111,18 +114,84 @@ def campaign_100() -> dict[str, float]:
         }
 
 
+CAMPAIGN_1000 = """
+campaign: {name: bench-1000}
+seed: 3
+simulation: {duration_s: 1.0, storage_rate_Hz: 1000}
+logging: {rerun: false}
+actuator: coupled
+profiles: {sine: {type: sine, amplitude_deg: 4, frequency_Hz: 2}}
+loads: {spring: {type: proportional, gradient_Nm_per_deg: 10}}
+controllers: {afsmc: {type: afsmc}}
+criteria:
+  - {id: TT-1, metric: torque_rms_pct, limit: 1.0, window: {start_s: 0.2}}
+  - {id: TT-2, metric: torque_max_Nm, limit: 0.05 Nm, window: {start_s: 0.2}}
+  - {id: PT-2, metric: position_max_deg, limit: 0.5 deg, window: {start_s: 0.2}}
+monte_carlo:
+  runs: 1000
+  dispersions: {rig.shaft.stiffness_Nm_per_rad: {distribution: normal, sigma_pct: 7}}
+"""
+
+
+def _browser_load_s(page: Path) -> float | None:
+    """Seconds until the load event of a page in headless Chromium (None without Chromium)."""
+    chromium = Path("/usr/bin/chromium")
+    if not chromium.exists():
+        return None
+    from playwright.sync_api import sync_playwright
+
+    with sync_playwright() as p:
+        browser = p.chromium.launch(
+            executable_path=str(chromium), args=["--no-sandbox", "--disable-gpu"]
+        )
+        tab = browser.new_page()
+        start = time.perf_counter()
+        tab.goto(page.resolve().as_uri())
+        tab.wait_for_load_state("load")
+        elapsed = time.perf_counter() - start
+        browser.close()
+    return elapsed
+
+
+def report_1000() -> dict[str, float | None]:
+    """Render time and size of the report of a 1000-run campaign."""
+    from qualify.campaign.expand import expand
+    from qualify.campaign.loader import load_campaign
+    from qualify.run.executor import run_campaign
+    from qualify.sinks.report import render_campaign_report
+
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "bench.yaml"
+        path.write_text(CAMPAIGN_1000)
+        loaded = load_campaign(path)
+        run_campaign(loaded, expand(loaded), Path(tmp) / "out", jobs=2, progress=False)
+        folder = Path(tmp) / "out" / "bench-1000"
+        start = time.perf_counter()
+        page = render_campaign_report(folder, jobs=2)
+        wall = time.perf_counter() - start
+        return {
+            "render_wall_s": wall,
+            "render_per_run_ms": 1000 * wall / 1000,
+            "index_html_bytes": page.stat().st_size,
+            "run_page_bytes": (folder / "runs" / "mc0000" / "index.html").stat().st_size,
+            "index_load_in_chromium_s": _browser_load_s(page),
+        }
+
+
 def main() -> None:
     """Run the benchmarks, print a table, write bench/results.json."""
     cold = cold_start_s()
     walls = single_run_wall_s()
     median = statistics.median(walls)
     campaign = campaign_100()
+    report = report_1000()
     results = {
         "single_run_rtf": DURATION_S / median,
         "single_run_wall_s": median,
         "single_run_wall_s_all": walls,
         "cold_start_s": cold,
         "campaign_100": campaign,
+        "report_1000": report,
         "numpy": np.__version__,
     }
     OUT.parent.mkdir(parents=True, exist_ok=True)
@@ -137,6 +206,13 @@ def main() -> None:
     print(f"{'  logging / simulation time':<34} {campaign['log_over_simulate']:>12.2f}")
     kb = campaign["recording_bytes_per_simulated_s"] / 1e3
     print(f"{'  recording [kB / simulated s]':<34} {kb:>12.1f}")
+    print(f"{'1000-run report, render [s]':<34} {report['render_wall_s']:>12.2f}")
+    print(f"{'  per run [ms]':<34} {report['render_per_run_ms']:>12.2f}")
+    print(f"{'  index.html [kB]':<34} {report['index_html_bytes'] / 1e3:>12.0f}")
+    load = report["index_load_in_chromium_s"]
+    print(
+        f"{'  index.html load in Chromium [s]':<34} {load if load is None else f'{load:.2f}':>12}"
+    )
     print(f"written to {OUT}")
 
 
