@@ -1,6 +1,6 @@
 """The ``qualify`` command line.
 
-    qualify run CAMPAIGN.yaml... [--out DIR] [--jobs N] [--resume]
+    qualify run CAMPAIGN.yaml... [--out DIR] [--jobs N] [--resume] [--executor dask]
     qualify validate CAMPAIGN.yaml...
     qualify judge DIR [--campaign FILE]
     qualify view DIR [--run ID]
@@ -105,8 +105,11 @@ def _run(args: argparse.Namespace) -> int:
 
     campaigns = _load_all(args.campaigns)  # everything is validated before anything runs
     jobs = args.jobs or os.cpu_count() or 1
+    scheduler = args.scheduler or os.environ.get("QUALIFY_DASK_SCHEDULER")
     status = EXIT_PASS
     for loaded, specs in campaigns:
+        executor = args.executor or loaded.campaign.execution.executor
+        address = scheduler or loaded.campaign.execution.scheduler
         start = time.perf_counter()
         outcome = run_campaign(
             loaded,
@@ -116,6 +119,8 @@ def _run(args: argparse.Namespace) -> int:
             resume=args.resume,
             progress=not args.no_progress and sys.stderr.isatty(),
             rerun=not args.no_rerun,
+            executor=executor,
+            scheduler=address,
         )
         counts = outcome.counts
         resumed = f", {outcome.skipped} resumed" if outcome.skipped else ""
@@ -207,6 +212,18 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--resume", action="store_true", help="keep finished runs, do the rest")
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
     run.add_argument("--no-rerun", action="store_true", help="write no Rerun recordings")
+    run.add_argument(
+        "--executor",
+        choices=["local", "dask"],
+        default=None,
+        help="local processes (default) or a Dask cluster",
+    )
+    run.add_argument(
+        "--scheduler",
+        metavar="tcp://HOST:PORT",
+        default=None,
+        help="Dask scheduler (also QUALIFY_DASK_SCHEDULER); none: a LocalCluster",
+    )
     run.add_argument(
         "--exit-zero",
         action="store_true",

@@ -104,6 +104,19 @@ class LoggingSpec(StrictModel):
     )
 
 
+class ExecutionSpec(StrictModel):
+    """Where the runs execute (`qualify run --executor/--scheduler` override it)."""
+
+    executor: Literal["local", "dask"] = Field(
+        "local", description="local: worker processes on this machine; dask: a Dask cluster."
+    )
+    scheduler: str | None = Field(
+        None,
+        pattern=r"^(tcp|tls|inproc|ucx)://\S+$",
+        description="Dask scheduler address, e.g. tcp://10.0.0.5:8786; none: a LocalCluster.",
+    )
+
+
 class SineTorqueReference(StrictModel):
     """A sinusoidal torque reference (instead of a load), e.g. for double-ten tests."""
 
@@ -217,6 +230,9 @@ class Campaign(StrictModel):
         default_factory=SimulationSpec, description="Control rate, step, duration, storage."
     )
     logging: LoggingSpec = Field(default_factory=LoggingSpec, description="Rerun recordings.")
+    execution: ExecutionSpec = Field(
+        default_factory=ExecutionSpec, description="Local processes or a Dask cluster."
+    )
     profiles: dict[Identifier, ProfileSpec] = Field(
         default_factory=dict, description="Named flight profiles (selected by the matrix)."
     )

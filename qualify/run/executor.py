@@ -13,6 +13,7 @@ from __future__ import annotations
 import multiprocessing
 import shutil
 from concurrent.futures import ProcessPoolExecutor, as_completed
+from contextlib import ExitStack
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -135,11 +136,16 @@ def run_campaign(
     resume: bool = False,
     progress: bool = True,
     rerun: bool = True,
+    executor: str = "local",
+    scheduler: str | None = None,
+    client: Any = None,
 ) -> CampaignOutcome:
     """Execute (or resume) every run, then write results.json, junit.xml and the recording.
 
     ``rerun`` False (or the campaign's ``logging.rerun: false``, or RERUN=off)
-    writes no Rerun recordings.
+    writes no Rerun recordings. ``executor`` "dask" runs the runs as tasks on
+    the Dask scheduler at ``scheduler`` (or an existing ``client``, or a
+    LocalCluster of ``jobs`` processes); see :mod:`qualify.run.dask_executor`.
     """
     name = loaded.campaign.campaign.name
     folder = out / name
@@ -147,6 +153,40 @@ def run_campaign(
     enabled = rerun and logging.rerun and not logging_disabled_by_environment()
     recording = RecordingOptions(enabled=enabled, rate_Hz=logging.rate_Hz)
     application_id = f"qualify-{name}"
+    with ExitStack() as stack:
+        if executor == "dask" and client is None:  # connect before touching the output folder
+            from qualify.run.dask_executor import dask_client
+
+            client = stack.enter_context(dask_client(scheduler, jobs))
+        return _execute(
+            loaded,
+            specs,
+            folder,
+            jobs,
+            resume,
+            progress,
+            recording,
+            enabled,
+            application_id,
+            executor,
+            client,
+        )
+
+
+def _execute(
+    loaded: LoadedCampaign,
+    specs: list[RunSpec],
+    folder: Path,
+    jobs: int,
+    resume: bool,
+    progress: bool,
+    recording: RecordingOptions,
+    enabled: bool,
+    application_id: str,
+    executor: str,
+    client: Any,
+) -> CampaignOutcome:
+    name = loaded.campaign.campaign.name
     _prepare_folder(folder, resume)
     records: dict[int, dict[str, Any]] = {}
     pending = []
@@ -169,7 +209,12 @@ def run_campaign(
         bar.set_postfix(failures=failures, refresh=False)
         bar.update()
 
-    if jobs <= 1 or len(pending) <= 1:
+    if executor == "dask" and pending:
+        from qualify.run.dask_executor import run_on_dask
+
+        work = [(_spec_dict(spec), str(folder / "runs" / spec.id)) for spec in pending]
+        run_on_dask(client, work, application_id, recording, collect)
+    elif jobs <= 1 or len(pending) <= 1:
         for spec in pending:
             run_dir = str(folder / "runs" / spec.id)
             collect(execute_run(_spec_dict(spec), run_dir, application_id, recording))

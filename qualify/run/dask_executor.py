@@ -1,0 +1,135 @@
+"""Run a campaign's runs as tasks on a Dask distributed cluster.
+
+Each run is one task: ``execute_run(spec, run_dir, ...)`` with nothing but its
+JSON run specification. Workers read the campaign's input files (recorded
+profiles, hinge tables) and write their run's files under the output folder,
+so both must be on paths every worker can read and write (a shared
+filesystem; on one machine, any path). A worker checks its input files
+against the hashes the client computed and reports a clear error if it cannot
+read them. Each run directory has one writer; the client writes the
+campaign-level files. A worker that dies mid-run costs that run a retry
+(the scheduler reschedules it); results are the same as with local processes.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import socket
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+from qualify.errors import QualifyError
+from qualify.run.worker import execute_run
+from qualify.sinks.files import write_json
+from qualify.sinks.recording import RecordingOptions
+
+SCHEDULER_ENV = "QUALIFY_DASK_SCHEDULER"
+
+
+def _input_files(data: dict[str, Any]) -> list[str]:
+    files = []
+    profile = data.get("profile") or {}
+    if profile.get("type") == "recorded":
+        files.append(profile["file"])
+    coefficients = (data.get("load") or {}).get("coefficients") or {}
+    if coefficients.get("type") == "table":
+        files.append(coefficients["file"])
+    return files
+
+
+def _digest(path: str) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+def execute_run_on_worker(
+    spec: dict[str, Any],
+    run_dir: str,
+    application_id: str,
+    recording: RecordingOptions,
+    file_hashes: dict[str, str],
+) -> dict[str, Any]:
+    """``execute_run`` after checking that this worker reads the same input files as the client."""
+    for path, expected in file_hashes.items():
+        try:
+            found = _digest(path)
+        except OSError as exc:
+            found, problem = None, f"cannot read it ({exc.strerror})"
+        else:
+            problem = "its content differs from the client's"
+        if found != expected:
+            record = {
+                "id": spec["id"],
+                "index": spec["index"],
+                "seed": spec["seed"],
+                "parameters": spec["parameters"],
+                "inputs_sha256": spec["inputs_sha256"],
+                "verdict": "error",
+                "criteria": [],
+                "error": (
+                    f"worker {socket.gethostname()}: input file {path}: {problem}; campaign "
+                    "files must be on a path every Dask worker can read"
+                ),
+            }
+            write_json(Path(run_dir) / "result.json", record)
+            return record
+    return execute_run(spec, run_dir, application_id, recording)
+
+
+@contextmanager
+def dask_client(scheduler: str | None, workers: int) -> Iterator[Any]:
+    """A client of the given scheduler, or of a LocalCluster of ``workers`` processes."""
+    try:
+        from distributed import Client, LocalCluster
+    except ImportError:
+        raise QualifyError(
+            "--executor dask needs Dask distributed: pip install 'qualify[dask]'"
+        ) from None
+    if scheduler:
+        try:
+            client = Client(scheduler, timeout="3s")
+        except (OSError, TimeoutError) as exc:
+            raise QualifyError(f"cannot reach the Dask scheduler at {scheduler}: {exc}") from None
+        try:
+            yield client
+        finally:
+            client.close()
+        return
+    with (
+        LocalCluster(
+            n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None
+        ) as cluster,
+        Client(cluster) as client,
+    ):
+        yield client
+
+
+def run_on_dask(
+    client: Any,
+    pending: list[tuple[dict[str, Any], str]],
+    application_id: str,
+    recording: RecordingOptions,
+    collect: Callable[[dict[str, Any]], None],
+) -> None:
+    """Submit every (spec, run_dir) as a task and ``collect`` each record as it finishes."""
+    from distributed import as_completed
+
+    futures = []
+    for spec, run_dir in pending:
+        hashes = {path: _digest(path) for path in _input_files(spec["data"])}
+        futures.append(
+            client.submit(
+                execute_run_on_worker,
+                spec,
+                run_dir,
+                application_id,
+                recording,
+                hashes,
+                key=f"qualify-{application_id}-{spec['id']}-{spec['inputs_sha256'][:12]}",
+                pure=False,
+                retries=2,
+            )
+        )
+    for future in as_completed(futures):
+        collect(future.result())

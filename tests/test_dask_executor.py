@@ -1,0 +1,121 @@
+"""The Dask executor: the same numbers as local processes, a killed worker costs only a retry."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import threading
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+distributed = pytest.importorskip("distributed")
+
+from qualify.campaign.expand import expand  # noqa: E402
+from qualify.campaign.loader import load_campaign  # noqa: E402
+from qualify.cli import main  # noqa: E402
+from qualify.run.dask_executor import execute_run_on_worker  # noqa: E402
+from qualify.run.executor import run_campaign  # noqa: E402
+from qualify.sinks.recording import RecordingOptions  # noqa: E402
+from tests.campaign_files import write_small  # noqa: E402
+
+
+def _runs(folder: Path) -> list[dict]:
+    document = json.loads((folder / "results.json").read_text())
+    return [{k: v for k, v in r.items() if k not in ("wall_s", "timing")} for r in document["runs"]]
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    with (
+        distributed.LocalCluster(
+            n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+        ) as local,
+        distributed.Client(local) as client,
+    ):
+        yield local, client
+
+
+def test_dask_gives_the_same_numbers_as_local_processes(tmp_path: Path, cluster) -> None:
+    _, client = cluster
+    loaded = load_campaign(write_small(tmp_path, runs=3))
+    run_campaign(loaded, expand(loaded), tmp_path / "local", jobs=1, progress=False)
+    run_campaign(
+        loaded, expand(loaded), tmp_path / "dask", executor="dask", client=client, progress=False
+    )
+    assert _runs(tmp_path / "local" / "small") == _runs(tmp_path / "dask" / "small")
+    a = pd.read_parquet(tmp_path / "local" / "small" / "runs" / "pid-mc0002" / "signals.parquet")
+    b = pd.read_parquet(tmp_path / "dask" / "small" / "runs" / "pid-mc0002" / "signals.parquet")
+    assert a.equals(b)
+
+
+def test_a_worker_killed_mid_run_costs_only_a_retry(tmp_path: Path, cluster) -> None:
+    _, client = cluster
+    loaded = load_campaign(write_small(tmp_path, runs=4, duration=20.0))
+    specs = expand(loaded)
+    out = tmp_path / "dask"
+    thread = threading.Thread(
+        target=run_campaign,
+        args=(loaded, specs, out),
+        kwargs={"executor": "dask", "client": client, "progress": False, "rerun": False},
+    )
+    thread.start()
+    runs = out / "small" / "runs"
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and not list(runs.glob("*/result.json")):
+        time.sleep(0.02)
+    victim = next(iter(client.run(os.getpid).values()))  # a worker busy with its next run
+    os.kill(victim, signal.SIGKILL)
+    thread.join(timeout=300)
+    assert not thread.is_alive()
+    assert victim not in client.run(os.getpid).values()  # the nanny started a new worker
+    local = tmp_path / "local"
+    run_campaign(loaded, specs, local, jobs=2, progress=False, rerun=False)
+    assert _runs(out / "small") == _runs(local / "small")  # every run present, same numbers
+
+
+def test_a_worker_that_cannot_read_the_inputs_says_so(tmp_path: Path) -> None:
+    profile = tmp_path / "p.csv"
+    profile.write_text("time_s,theta_cmd_deg\n0,0\n0.1,1\n0.2,2\n0.3,1\n")
+    spec = {
+        "id": "r",
+        "index": 0,
+        "seed": 1,
+        "parameters": {},
+        "inputs_sha256": "x",
+        "data": {"profile": {"type": "recorded", "file": str(profile)}},
+    }
+    record = execute_run_on_worker(
+        spec,
+        str(tmp_path / "run"),
+        "app",
+        RecordingOptions(enabled=False),
+        {str(tmp_path / "elsewhere.csv"): "0" * 64},
+    )
+    assert record["verdict"] == "error"
+    assert "elsewhere.csv: cannot read it" in record["error"]
+    assert "every Dask worker can read" in record["error"]
+    assert json.loads((tmp_path / "run" / "result.json").read_text())["error"] == record["error"]
+
+
+def test_an_unreachable_scheduler_is_a_clear_error(tmp_path: Path, capsys) -> None:
+    campaign = write_small(tmp_path, runs=1)
+    status = main(
+        [
+            "run",
+            str(campaign),
+            "--out",
+            str(tmp_path / "out"),
+            "--executor",
+            "dask",
+            "--scheduler",
+            "tcp://127.0.0.1:9",
+            "--no-rerun",
+        ]
+    )
+    assert status == 2
+    assert "cannot reach the Dask scheduler at tcp://127.0.0.1:9" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()
