@@ -10,6 +10,9 @@ Writes ``bench/results.json`` and prints a table. Measured now:
 - ``report_1000``: the HTML report of a 1000-run campaign (1 s runs, no
   logging): render time per run on 2 workers, size of the campaign's
   index.html, and its load time in headless Chromium when available.
+- ``dask_overhead_per_run_s``: a 100-run campaign of 1 s runs (no logging) on
+  a 2-worker Dask LocalCluster against the local 2-process pool, wall time
+  difference per run (cluster start-up excluded).
 - ``campaign_100``: a 100-run Monte Carlo of that case study on 2 workers,
   Rerun logging at 1 kHz and signals stored at 1 kHz: wall time, the time
   split into simulate / store / log (summed over runs), the recording's size
@@ -178,6 +181,46 @@ def report_1000() -> dict[str, float | None]:
         }
 
 
+def dask_overhead() -> dict[str, float] | None:
+    """Per-run overhead of the Dask executor against the local pool (None without Dask)."""
+    try:
+        import distributed
+    except ImportError:
+        return None
+    from qualify.campaign.expand import expand
+    from qualify.campaign.loader import load_campaign
+    from qualify.run.executor import run_campaign
+
+    text = CAMPAIGN_1000.replace("runs: 1000", "runs: 100").replace("bench-1000", "bench-dask")
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "bench.yaml"
+        path.write_text(text)
+        loaded = load_campaign(path)
+        specs = expand(loaded)
+        start = time.perf_counter()
+        run_campaign(loaded, specs, Path(tmp) / "local", jobs=2, progress=False)
+        local = time.perf_counter() - start
+        with (
+            distributed.LocalCluster(
+                n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+            ) as cluster,
+            distributed.Client(cluster) as client,
+        ):
+            client.run(
+                lambda: __import__("qualify.run.executor")
+            )  # workers import and load the kernel
+            start = time.perf_counter()
+            run_campaign(
+                loaded, specs, Path(tmp) / "dask", executor="dask", client=client, progress=False
+            )
+            dask = time.perf_counter() - start
+    return {
+        "local_wall_s": local,
+        "dask_wall_s": dask,
+        "dask_overhead_per_run_s": (dask - local) / len(specs),
+    }
+
+
 def main() -> None:
     """Run the benchmarks, print a table, write bench/results.json."""
     cold = cold_start_s()
@@ -185,6 +228,7 @@ def main() -> None:
     median = statistics.median(walls)
     campaign = campaign_100()
     report = report_1000()
+    dask = dask_overhead()
     results = {
         "single_run_rtf": DURATION_S / median,
         "single_run_wall_s": median,
@@ -192,6 +236,7 @@ def main() -> None:
         "cold_start_s": cold,
         "campaign_100": campaign,
         "report_1000": report,
+        "dask": dask,
         "numpy": np.__version__,
     }
     OUT.parent.mkdir(parents=True, exist_ok=True)
