@@ -258,6 +258,13 @@ def main() -> None:
     print(
         f"{'  index.html load in Chromium [s]':<34} {load if load is None else f'{load:.2f}':>12}"
     )
+    if dask:
+        local, remote = dask["local_wall_s"], dask["dask_wall_s"]
+        print(f"{'100 x 1 s runs: local pool [s]':<34} {local:>12.2f}")
+        print(f"{'  on a Dask LocalCluster [s]':<34} {remote:>12.2f}")
+        print(
+            f"{'  Dask overhead per run [ms]':<34} {1000 * dask['dask_overhead_per_run_s']:>12.1f}"
+        )
     print(f"written to {OUT}")
 
 

@@ -25,9 +25,9 @@ FRICTIONLESS = Rig().with_overrides({"friction.enabled": False})
 def _basis(system: FuzzySystem, omega: float, torque: float) -> np.ndarray:
     measurement = np.zeros(N_MEASUREMENTS)
     measurement[M_OMEGA_M], measurement[M_TORQUE] = omega, torque
-    xi = np.zeros(system.rules)
-    fuzzy_basis(system.layout(), measurement, 0.0, 0.0, np.zeros((MAX_INPUTS, MAX_SETS)), xi)
-    return xi
+    scratch = np.zeros(system.rules + MAX_INPUTS * MAX_SETS)
+    fuzzy_basis(system.layout(), 0, measurement, 0.0, 0.0, scratch, system.rules, 0)
+    return scratch[: system.rules]
 
 
 def test_fuzzy_basis_is_a_normalised_product_of_gaussians() -> None:

@@ -7,14 +7,14 @@ Registering a new torque controller is one branch here; the time loop in
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
 from qualify.control.open_loop import OPEN_LOOP_KIND, open_loop_step
 from qualify.control.pid import PID_FF_KIND, pid_feedforward_step
 from qualify.control.sliding_mode import AFSMC_KIND, SMC_KIND, sliding_mode_step
+from qualify.jit import jit
 
 
-@njit(cache=True)
+@jit
 def torque_controller_step(
     kind: int,
     params: np.ndarray,

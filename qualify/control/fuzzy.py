@@ -19,11 +19,11 @@ import math
 from typing import Annotated, Literal
 
 import numpy as np
-from numba import njit
 from pydantic import Field, model_validator
 
 from qualify.control.interface import M_OMEGA_A, M_OMEGA_M, M_THETA_A, M_TORQUE, M_TORQUE_REF
 from qualify.fields import Finite, StrictModel
+from qualify.jit import jit
 
 # input codes >= 0 are measurement indices; these two are computed by the controller
 INPUT_TORQUE_ERROR = -1
@@ -39,7 +39,7 @@ INPUT_CODES = {
 }
 MAX_INPUTS = 3
 MAX_SETS = 15
-FIELDS_PER_INPUT = 5  # code, first centre, spacing, number of sets, width
+FIELDS_PER_INPUT = 6  # code, first centre, spacing, number of sets, width, exp(-(spacing/width)^2)
 
 
 class FuzzyInput(StrictModel):
@@ -80,31 +80,94 @@ class FuzzySystem(StrictModel):
         return math.prod(i.sets for i in self.inputs)
 
     def layout(self) -> np.ndarray:
-        """Flat description the compiled code reads: n, then (code, c0, spacing, sets, sigma)."""
+        """Flat description the compiled code reads: n, then per input
+        (code, c0, spacing, sets, sigma, exp(-(spacing / sigma)^2))."""
         out = [float(len(self.inputs))]
         for i in self.inputs:
             spacing = (i.maximum - i.minimum) / (i.sets - 1)
             sigma = i.width_factor * spacing
-            out += [float(INPUT_CODES[i.signal]), i.minimum, spacing, float(i.sets), sigma]
+            decay = math.exp(-((spacing / sigma) ** 2))
+            out += [float(INPUT_CODES[i.signal]), i.minimum, spacing, float(i.sets), sigma, decay]
         return np.array(out)
 
 
-@njit(cache=True)
+@jit
+def _memberships(
+    x: float,
+    c0: float,
+    spacing: float,
+    sets: int,
+    sigma: float,
+    decay: float,
+    mu: np.ndarray,
+    at: int,
+) -> None:
+    """Normalised Gaussian memberships of x into mu[at : at + sets], with two exponentials.
+
+    From the nearest centre j* outwards, with d = (x - c_j*) / sigma,
+    r = spacing / sigma and decay = exp(-r^2):
+    mu_{j+1} / mu_j = exp(d r - r^2 / 2) decay^(j - j*) and
+    mu_{j-1} / mu_j = exp(-d r - r^2 / 2) decay^(j* - j); the second start factor is
+    decay over the first.
+    """
+    nearest = math.floor((x - c0) / spacing + 0.5)
+    nearest = min(max(nearest, 0), sets - 1)
+    d = (x - (c0 + nearest * spacing)) / sigma
+    r = spacing / sigma
+    peak = 0.5 * d * d
+    centre = math.exp(-peak) if peak < 700.0 else 0.0
+    mu[at + nearest] = centre
+    total = centre
+    up = math.exp(min(d * r - 0.5 * r * r, 700.0))
+    factor = up
+    value = centre
+    for j in range(nearest + 1, sets):
+        value *= factor
+        factor *= decay
+        value = value if value > 1e-300 else 0.0
+        mu[at + j] = value
+        total += value
+    factor = decay / up
+    value = centre
+    for j in range(nearest - 1, -1, -1):
+        value *= factor
+        factor *= decay
+        value = value if value > 1e-300 else 0.0
+        mu[at + j] = value
+        total += value
+    if total > 0.0:
+        inverse = 1.0 / total
+        for j in range(sets):
+            mu[at + j] *= inverse
+    else:  # so far outside that even the nearest set underflows: it takes it all
+        for j in range(sets):
+            mu[at + j] = 0.0
+        mu[at + nearest] = 1.0
+
+
+@jit
 def fuzzy_basis(
     layout: np.ndarray,
+    layout_at: int,
     measurement: np.ndarray,
     torque_error: float,
     sliding: float,
-    memberships: np.ndarray,
-    xi: np.ndarray,
+    scratch: np.ndarray,
+    memberships_at: int,
+    xi_at: int,
 ) -> None:
-    """Write the normalised basis xi (one entry per rule) for the current inputs.
+    """Write the normalised basis (one entry per rule) into scratch[xi_at:].
 
-    ``memberships`` is scratch space of MAX_INPUTS x MAX_SETS.
+    ``layout[layout_at:]`` describes the inputs (:meth:`FuzzySystem.layout`);
+    ``scratch[memberships_at:]`` holds MAX_INPUTS x MAX_SETS memberships.
     """
-    n_inputs = int(layout[0])
-    for i in range(n_inputs):
-        base = 1 + FIELDS_PER_INPUT * i
+    n_inputs = int(layout[layout_at])
+    for i in range(MAX_INPUTS):
+        at = memberships_at + i * MAX_SETS
+        if i >= n_inputs:
+            scratch[at] = 1.0  # an absent input: one set, full membership
+            continue
+        base = layout_at + 1 + FIELDS_PER_INPUT * i
         code = int(layout[base])
         if code == INPUT_TORQUE_ERROR:
             x = torque_error
@@ -112,34 +175,23 @@ def fuzzy_basis(
             x = sliding
         else:
             x = measurement[code]
-        c0, spacing, sets = layout[base + 1], layout[base + 2], int(layout[base + 3])
-        sigma = layout[base + 4]
-        total = 0.0
-        for j in range(sets):
-            d = (x - (c0 + j * spacing)) / sigma
-            exponent = 0.5 * d * d
-            mu = math.exp(-exponent) if exponent < 700.0 else 0.0
-            memberships[i, j] = mu
-            total += mu
-        if total > 0.0:
-            for j in range(sets):
-                memberships[i, j] /= total
-        else:  # far outside the range: the nearest edge set takes it all
-            for j in range(sets):
-                memberships[i, j] = 0.0
-            memberships[i, 0 if x < c0 else sets - 1] = 1.0
-    # rules are ordered with the first input varying fastest; absent inputs have one set
-    n1 = int(layout[1 + 3])
-    n2 = int(layout[1 + FIELDS_PER_INPUT + 3]) if n_inputs > 1 else 1
-    n3 = int(layout[1 + 2 * FIELDS_PER_INPUT + 3]) if n_inputs > 2 else 1
-    if n_inputs < 2:
-        memberships[1, 0] = 1.0
-    if n_inputs < 3:
-        memberships[2, 0] = 1.0
-    r = 0
+        sets = int(layout[base + 3])
+        c0, spacing, sigma, decay = (
+            layout[base + 1],
+            layout[base + 2],
+            layout[base + 4],
+            layout[base + 5],
+        )
+        _memberships(x, c0, spacing, sets, sigma, decay, scratch, at)
+    # rules are ordered with the first input varying fastest
+    n1 = int(layout[layout_at + 1 + 3])
+    n2 = int(layout[layout_at + 1 + FIELDS_PER_INPUT + 3]) if n_inputs > 1 else 1
+    n3 = int(layout[layout_at + 1 + 2 * FIELDS_PER_INPUT + 3]) if n_inputs > 2 else 1
+    first, second, third = memberships_at, memberships_at + MAX_SETS, memberships_at + 2 * MAX_SETS
+    r = xi_at
     for j3 in range(n3):
         for j2 in range(n2):
-            outer = memberships[1, j2] * memberships[2, j3]
+            outer = scratch[second + j2] * scratch[third + j3]
             for j1 in range(n1):
-                xi[r] = memberships[0, j1] * outer
+                scratch[r] = scratch[first + j1] * outer
                 r += 1

@@ -10,11 +10,11 @@ import math
 from typing import ClassVar, Literal
 
 import numpy as np
-from numba import njit
 from pydantic import Field
 
 from qualify.control.interface import M_TIME, TorqueController
 from qualify.fields import Finite, NonNegative
+from qualify.jit import jit
 
 OPEN_LOOP_KIND = 0
 _P_AMPLITUDE, _P_OMEGA, _P_PHASE, _P_OFFSET = range(4)
@@ -37,7 +37,7 @@ class OpenLoop(TorqueController):
         return np.array([self.amplitude_V, omega, self.phase_rad, self.offset_V])
 
 
-@njit(cache=True)
+@jit
 def open_loop_step(
     params: np.ndarray, state: np.ndarray, measurement: np.ndarray, diagnostics: np.ndarray
 ) -> float:

@@ -22,7 +22,6 @@ from __future__ import annotations
 from typing import ClassVar, Literal
 
 import numpy as np
-from numba import njit
 from pydantic import Field
 
 from qualify.control.interface import (
@@ -36,6 +35,7 @@ from qualify.control.interface import (
 )
 from qualify.control.nominal import NominalRig
 from qualify.fields import NonNegative, Positive
+from qualify.jit import jit
 from qualify.rig.loading_motor import clamp
 
 PID_FF_KIND = 3
@@ -105,7 +105,7 @@ class PidFeedforward(TorqueController):
         return np.zeros(3)
 
 
-@njit(cache=True)
+@jit
 def pid_feedforward_step(
     params: np.ndarray, state: np.ndarray, measurement: np.ndarray, diagnostics: np.ndarray
 ) -> float:

@@ -17,8 +17,8 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 
+from qualify.jit import jit
 from qualify.rig.loading_motor import clamp
 from qualify.rig.params import ActuatorUnderTest
 
@@ -57,7 +57,7 @@ def servo_constants(actuator: ActuatorUnderTest) -> ServoConstants:
     )
 
 
-@njit(cache=True)
+@jit
 def _pi_stage(
     error: float, state: np.ndarray, index: int, kp: float, ki: float, T_s: float, limit: float
 ) -> float:
@@ -68,7 +68,7 @@ def _pi_stage(
     return out
 
 
-@njit(cache=True)
+@jit
 def servo_step(
     s: ServoConstants,
     state: np.ndarray,

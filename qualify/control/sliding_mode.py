@@ -29,7 +29,6 @@ from __future__ import annotations
 from typing import ClassVar, Literal
 
 import numpy as np
-from numba import njit
 from pydantic import Field
 
 from qualify.control.fuzzy import MAX_INPUTS, MAX_SETS, FuzzySystem, fuzzy_basis
@@ -45,6 +44,7 @@ from qualify.control.interface import (
 )
 from qualify.control.nominal import NominalRig
 from qualify.fields import NonNegative, Positive
+from qualify.jit import jit
 from qualify.rig.loading_motor import clamp
 
 AFSMC_KIND = 1
@@ -153,7 +153,7 @@ class AdaptiveFuzzySlidingMode(SlidingMode):
         return np.zeros(2 * self.fuzzy.rules + _SCRATCH)
 
 
-@njit(cache=True)
+@jit
 def sliding_mode_step(
     params: np.ndarray, state: np.ndarray, measurement: np.ndarray, diagnostics: np.ndarray
 ) -> float:
@@ -174,12 +174,20 @@ def sliding_mode_step(
     f_fuzzy = 0.0
     rules = int(params[_P_RULES])
     if params[_P_FUZZY] > 0.0:
-        weights = state[:rules]
-        xi = state[rules : 2 * rules]
-        memberships = state[2 * rules : 2 * rules + _SCRATCH].reshape((MAX_INPUTS, MAX_SETS))
-        fuzzy_basis(params[_P_LAYOUT:], measurement, e, s, memberships, xi)
-        for r in range(rules):
-            f_fuzzy += weights[r] * xi[r]
+        # state: weights [0, rules), basis [rules, 2 rules), then the memberships
+        fuzzy_basis(params, _P_LAYOUT, measurement, e, s, state, 2 * rules, rules)
+        if params[_P_ADAPT] > 0.0:  # estimate with the weights, then adapt them, in one pass
+            step = params[_P_GAMMA_DT] * s
+            leak, bound = params[_P_LEAK_DT], params[_P_BOUND]
+            for r in range(rules):
+                w = state[r]
+                xi = state[rules + r]
+                f_fuzzy += w * xi
+                w = w - step * xi - leak * w
+                state[r] = bound if w > bound else (-bound if w < -bound else w)
+        else:
+            for r in range(rules):
+                f_fuzzy += state[r] * state[rules + r]
 
     sat = clamp(s / params[_P_PHI], 1.0)
     u = (
@@ -192,13 +200,6 @@ def sliding_mode_step(
         - params[_P_W] * sat
     ) / b
     u = clamp(u, params[_P_U_MAX])
-
-    if params[_P_FUZZY] > 0.0 and params[_P_ADAPT] > 0.0:
-        gamma_dt, leak_dt, bound = params[_P_GAMMA_DT], params[_P_LEAK_DT], params[_P_BOUND]
-        weights = state[:rules]
-        xi = state[rules : 2 * rules]
-        for r in range(rules):
-            weights[r] = clamp(weights[r] - gamma_dt * s * xi[r] - leak_dt * weights[r], bound)
 
     diagnostics[0] = s
     diagnostics[1] = f_fuzzy

@@ -33,7 +33,8 @@ from qualify.loads.calculators import (
     LoadCalculator,
     LoadError,
 )
-from qualify.profiles.base import Profile
+from qualify.profiles import ConstantFlight, RecordedProfile
+from qualify.profiles.base import Command, FlightConditions, Profile
 
 
 @dataclass(frozen=True)
@@ -49,16 +50,47 @@ class LoadReference:
         return self.gain.shape[0] > 0
 
 
+def _constant_conditions(profile: Profile) -> bool:
+    """Synthetic and function profiles fly at constant conditions; recorded ones may not."""
+    return isinstance(getattr(profile, "flight", None), ConstantFlight) and not isinstance(
+        profile, RecordedProfile
+    )
+
+
+def _broadcast(conditions: FlightConditions, n: int) -> FlightConditions:
+    def full(values: np.ndarray | None) -> np.ndarray | None:
+        return None if values is None else np.full(n, values[0])
+
+    return FlightConditions(
+        altitude_m=full(conditions.altitude_m),
+        alpha_rad=full(conditions.alpha_rad),
+        mach=full(conditions.mach),
+        airspeed_m_s=full(conditions.airspeed_m_s),
+    )
+
+
 def _derivatives(before: np.ndarray, now: np.ndarray, after: np.ndarray, dt: float) -> np.ndarray:
     """(value, first, second derivative) by central differences over dt."""
     return np.column_stack([now, (after - before) / (2 * dt), (after - 2 * now + before) / dt**2])
 
 
 def load_reference(
-    load: LoadCalculator, profile: Profile, t: np.ndarray, dt: float
+    load: LoadCalculator,
+    profile: Profile,
+    t: np.ndarray,
+    dt: float,
+    command: Command | None = None,
 ) -> LoadReference:
-    """Tables of the torque reference of ``load`` driven by ``profile`` on the grid t."""
-    shifted = [profile.conditions(t - dt), profile.conditions(t), profile.conditions(t + dt)]
+    """Tables of the torque reference of ``load`` driven by ``profile`` on the grid t.
+
+    ``command`` is the profile's command on t, if the caller has it already.
+    """
+    delta, rate, accel = command if command is not None else profile.command(t)
+    if _constant_conditions(profile):  # one evaluation, exactly zero time derivatives
+        now = profile.conditions(t[:1])
+        shifted = [_broadcast(now, t.size)] * 3
+    else:
+        shifted = [profile.conditions(t - dt), profile.conditions(t), profile.conditions(t + dt)]
     linear = not isinstance(load, HingeMomentLoad) or isinstance(
         load.coefficients, LinearHingeCoefficients
     )
@@ -67,7 +99,6 @@ def load_reference(
         A, G = _derivatives(A0, A1, A2, dt), _derivatives(G0, G1, G2, dt)
         if load.angle_source == "measured":
             return LoadReference(base=A, gain=G)
-        delta, rate, accel = profile.command(t)
         base = np.column_stack(
             [
                 A[:, 0] + G[:, 0] * delta,
@@ -81,7 +112,6 @@ def load_reference(
             "load.angle_source: a hinge-moment table needs the commanded angle "
             "(the table is not linear in the fin angle)"
         )
-    delta, rate, accel = profile.command(t)
     (F0, Fd0, _), (F1, Fd1, Fdd1), (F2, Fd2, _) = (load.moment(c, delta) for c in shifted)
     F = _derivatives(F0, F1, F2, dt)
     F_td = (Fd2 - Fd0) / (2 * dt)

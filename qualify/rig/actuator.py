@@ -11,10 +11,10 @@ torque, acts on the actuator with a plus sign (see ``docs/model.md``).
 
 from __future__ import annotations
 
-from numba import njit
+from qualify.jit import jit
 
 
-@njit(cache=True)
+@jit
 def actuator_derivatives(
     v_a: float,
     i_a: float,

@@ -13,14 +13,14 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
+from qualify.jit import jit
 
 # (v / v_s)^2 above which exp(-(v / v_s)^2) < 2e-22 no longer changes g(v) in
 # double precision; skipping it avoids libm's slow path for tiny results.
 _STRIBECK_EXPONENT_CUTOFF = 50.0
 
 
-@njit(cache=True)
+@jit
 def stribeck(v: float, F_c: float, F_s: float, v_s: float) -> float:
     """Stribeck curve g(v) [Nm]: F_s at rest, F_c at speed."""
     x = (v / v_s) ** 2
@@ -29,7 +29,7 @@ def stribeck(v: float, F_c: float, F_s: float, v_s: float) -> float:
     return F_c + (F_s - F_c) * math.exp(-x)
 
 
-@njit(cache=True)
+@jit
 def lugre(
     v: float,
     z: float,

@@ -13,10 +13,10 @@ an analog PI on i_q following the command k_ci u.
 
 from __future__ import annotations
 
-from numba import njit
+from qualify.jit import jit
 
 
-@njit(cache=True)
+@jit
 def clamp(x: float, limit: float) -> float:
     """x limited to [-limit, limit]."""
     if x > limit:
@@ -26,7 +26,7 @@ def clamp(x: float, limit: float) -> float:
     return x
 
 
-@njit(cache=True)
+@jit
 def amplifier_voltage(
     u: float, w_m: float, k_u: float, R: float, k_b: float, I_max: float, V_max: float
 ) -> float:
@@ -47,7 +47,7 @@ def amplifier_voltage(
     return clamp(v, V_max)
 
 
-@njit(cache=True)
+@jit
 def pi_with_clamp(error: float, integral: float, kp: float, ki: float, limit: float):
     """Output of an analog PI clamped to +-limit, and d(integral)/dt (0 while winding up)."""
     raw = kp * error + ki * integral
@@ -57,7 +57,7 @@ def pi_with_clamp(error: float, integral: float, kp: float, ki: float, limit: fl
     return out, error
 
 
-@njit(cache=True)
+@jit
 def current_derivatives(
     u_q: float,
     u_d: float,
@@ -76,7 +76,7 @@ def current_derivatives(
     return di_q, di_d
 
 
-@njit(cache=True)
+@jit
 def electromagnetic_torque(i_q: float, i_d: float, k_t: float, P: float, L_d: float, L_q: float):
     """T_e [Nm]: magnet torque plus reluctance torque (zero when L_d = L_q)."""
     return k_t * i_q + P * (L_d - L_q) * i_d * i_q

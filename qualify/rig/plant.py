@@ -24,8 +24,8 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
 
+from qualify.jit import jit
 from qualify.rig.actuator import actuator_derivatives
 from qualify.rig.friction import lugre
 from qualify.rig.loading_motor import (
@@ -162,7 +162,7 @@ def plant_constants(rig: Rig) -> PlantConstants:
     )
 
 
-@njit(cache=True)
+@jit
 def friction_torque(x: np.ndarray, p: PlantConstants) -> tuple[float, float]:
     """dz/dt and the friction torque T_f [Nm] at state x (both 0 with friction off)."""
     if not p.friction_on:
@@ -170,7 +170,7 @@ def friction_torque(x: np.ndarray, p: PlantConstants) -> tuple[float, float]:
     return lugre(x[X_WM], x[X_Z], p.F_c, p.F_s, p.v_s, p.sigma0, p.sigma1, p.sigma2)
 
 
-@njit(cache=True)
+@jit
 def drive_voltages(x: np.ndarray, q_input: float, p: PlantConstants) -> tuple[float, float]:
     """Applied (u_q, u_d) [V] and the PI integrators' rates (dxi_q, dxi_d) at state x.
 
@@ -185,7 +185,7 @@ def drive_voltages(x: np.ndarray, q_input: float, p: PlantConstants) -> tuple[fl
     return u_q, u_d, dxi_q, dxi_d
 
 
-@njit(cache=True)
+@jit
 def derivatives(
     x: np.ndarray,
     q_input: float,

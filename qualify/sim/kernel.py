@@ -22,7 +22,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
 from qualify.control.dispatch import torque_controller_step
 from qualify.control.interface import (
@@ -40,6 +39,7 @@ from qualify.control.interface import (
     N_MEASUREMENTS,
 )
 from qualify.control.servo import N_SERVO_STATES, ServoConstants, servo_step
+from qualify.jit import jit
 from qualify.rig.loading_motor import amplifier_voltage, clamp
 from qualify.rig.plant import (
     ACTUATOR_COUPLED,
@@ -59,6 +59,7 @@ from qualify.rig.plant import (
     friction_torque,
 )
 from qualify.sim.signals import (
+    N_SIGNALS,
     S_BRISTLE,
     S_FRICTION,
     S_I_A,
@@ -90,7 +91,7 @@ _BOUNDED_STATES = ((X_WM, MAX_SPEED_RAD_S), (X_WA, MAX_SPEED_RAD_S))
 _BOUNDED_STATES += ((X_IQ, MAX_CURRENT_A), (X_ID, MAX_CURRENT_A), (X_IA, MAX_CURRENT_A))
 
 
-@njit(cache=True)
+@jit
 def quantize(value: float, quantum: float) -> float:
     """value rounded to the nearest multiple of quantum (unchanged for quantum 0)."""
     if quantum > 0.0:
@@ -98,7 +99,7 @@ def quantize(value: float, quantum: float) -> float:
     return value
 
 
-@njit(cache=True)
+@jit
 def torque_reference(
     k: int,
     base: np.ndarray,
@@ -119,7 +120,7 @@ def torque_reference(
     )
 
 
-@njit(cache=True)
+@jit
 def _rk4_substep(
     x, h, q_input, v_a, mode, th0, w0, th1, w1, th2, w2, p, k1, k2, k3, k4, xs
 ) -> None:
@@ -138,7 +139,7 @@ def _rk4_substep(
         x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
 
 
-@njit(cache=True)
+@jit
 def run_kernel(
     p: PlantConstants,
     s: ServoConstants,
@@ -156,9 +157,11 @@ def run_kernel(
     torque_noise: np.ndarray,
     x: np.ndarray,
     out: np.ndarray,
-    diagnostics: np.ndarray,
 ) -> tuple[int, int, int]:
-    """Simulate ``out.shape[0]`` control periods; returns (status, step reached, state index).
+    """Simulate ``out.shape[1]`` control periods; returns (status, step reached, state index).
+
+    ``out`` is (signals + controller diagnostics) x steps: row ``S_*`` holds
+    that signal over time, the rows after ``N_SIGNALS`` the diagnostics.
 
     ``x`` holds the initial state and is advanced in place. ``theta_cmd`` [rad]
     and the torque-reference tables (``reference_gain`` empty for a reference
@@ -166,7 +169,9 @@ def run_kernel(
     ``prescribed`` holds (angle, speed) at every half substep in prescribed
     mode; ``torque_noise`` [Nm] is one sample per step or empty.
     """
-    n_steps = out.shape[0]
+    n_steps = out.shape[1]
+    n_diag = out.shape[0] - N_SIGNALS
+    diagnostics = np.zeros(n_diag)
     h = dt / n_sub
     meas = np.zeros(N_MEASUREMENTS)
     servo_state = np.zeros(N_SERVO_STATES)
@@ -222,7 +227,7 @@ def run_kernel(
         meas[M_TORQUE_REF_ACCEL] = d2T_r
         meas[M_ACCEL_A] = accel_estimate
         u = torque_controller_step(
-            controller_kind, controller_params, controller_state, meas, diagnostics[k]
+            controller_kind, controller_params, controller_state, meas, diagnostics
         )
         if not math.isfinite(u):
             return STATUS_BAD_CONTROL, k, -1
@@ -240,25 +245,27 @@ def run_kernel(
         # 4. record
         u_q, u_d, _, _ = drive_voltages(x, q_input, p)
         _, T_f = friction_torque(x, p)
-        row = out[k]
-        row[S_TIME] = k * dt
-        row[S_THETA_CMD] = th_cmd
-        row[S_THETA_A] = th_a
-        row[S_OMEGA_A] = w_a
-        row[S_THETA_M] = x[X_THM]
-        row[S_OMEGA_M] = x[X_WM]
-        row[S_TORQUE_REF] = T_r
-        row[S_TORQUE_LOAD] = torque_true
-        row[S_TORQUE_MEAS] = torque_meas
-        row[S_FRICTION] = T_f
-        row[S_BRISTLE] = x[X_Z]
-        row[S_U] = u
-        row[S_V_Q] = u_q
-        row[S_V_D] = u_d
-        row[S_I_Q] = x[X_IQ]
-        row[S_I_D] = x[X_ID]
-        row[S_I_A] = x[X_IA] if mode == ACTUATOR_COUPLED else 0.0
-        row[S_V_A] = v_a
+        out[S_TIME, k] = k * dt
+        out[S_THETA_CMD, k] = th_cmd
+        out[S_THETA_A, k] = th_a
+        out[S_OMEGA_A, k] = w_a
+        out[S_THETA_M, k] = x[X_THM]
+        out[S_OMEGA_M, k] = x[X_WM]
+        out[S_TORQUE_REF, k] = T_r
+        out[S_TORQUE_LOAD, k] = torque_true
+        out[S_TORQUE_MEAS, k] = torque_meas
+        out[S_FRICTION, k] = T_f
+        out[S_BRISTLE, k] = x[X_Z]
+        out[S_U, k] = u
+        out[S_V_Q, k] = u_q
+        out[S_V_D, k] = u_d
+        out[S_I_Q, k] = x[X_IQ]
+        out[S_I_D, k] = x[X_ID]
+        out[S_I_A, k] = x[X_IA] if mode == ACTUATOR_COUPLED else 0.0
+        out[S_V_A, k] = v_a
+
+        for j in range(n_diag):
+            out[N_SIGNALS + j, k] = diagnostics[j]
 
         # 5. integrate over the control period
         for j in range(n_sub):

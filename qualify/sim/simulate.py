@@ -213,16 +213,17 @@ def simulate(
         )
 
     p = plant_constants(rig)
+    command = profile.command(t) if profile is not None else None
     theta_cmd = np.zeros(n_steps)
-    if mode == ACTUATOR_COUPLED and profile is not None:
-        theta_cmd = _sampled("profile command", profile.command(t)[0], n_steps)
-    reference = _torque_reference(scenario, t, dt)
+    if mode == ACTUATOR_COUPLED and command is not None:
+        theta_cmd = _sampled("profile command", command[0], n_steps)
+    reference = _torque_reference(scenario, t, dt, command)
 
     # the drive's voltage limit bounds the loading motor's speed; an imposed motion may exceed it
     max_speed = p.V_max / p.k_b
     prescribed = np.zeros((0, 2))
     if mode == ACTUATOR_PRESCRIBED:
-        coarse_speed = _sampled("profile rate", profile.command(t)[1], n_steps)
+        coarse_speed = _sampled("profile rate", command[1], n_steps)
         max_speed += float(np.max(np.abs(coarse_speed)))
     if options.substeps is None:
         n_sub = choose_substeps(p, mode, dt, max_speed)
@@ -248,8 +249,7 @@ def simulate(
     th_a_start = prescribed[0, 0] if mode == ACTUATOR_PRESCRIBED else 0.0
     x[X_THM] = th_a_start  # the rig starts at rest with the shaft untwisted
     stored_start = stored_energy(x, mode, th_a_start, p)
-    out = np.zeros((n_steps, N_SIGNALS))
-    diagnostics = np.zeros((n_steps, len(controller.diagnostics)))
+    out = np.zeros((N_SIGNALS + len(controller.diagnostics), n_steps))
     status, k_stop, state_index = run_kernel(
         p,
         servo_constants(rig.actuator),
@@ -267,14 +267,12 @@ def simulate(
         torque_noise,
         x,
         out,
-        diagnostics,
     )
     if status != STATUS_OK:
         raise _divergence(status, k_stop, state_index, dt)
 
-    signals = pd.DataFrame(out, columns=list(SIGNAL_NAMES))
-    for j, name in enumerate(controller.diagnostics):
-        signals[f"ctrl_{name}"] = diagnostics[:, j]
+    columns = [*SIGNAL_NAMES, *(f"ctrl_{name}" for name in controller.diagnostics)]
+    signals = pd.DataFrame(out.T, columns=columns, copy=False)  # a view: no copy of the table
     th_a_end = prescribed[-1, 0] if mode == ACTUATOR_PRESCRIBED else 0.0
     energy = EnergyBalance(
         electrical_in_J=float(x[X_E_IN]),
@@ -292,10 +290,12 @@ def simulate(
     )
 
 
-def _torque_reference(scenario: Scenario, t: np.ndarray, dt: float) -> LoadReference:
+def _torque_reference(
+    scenario: Scenario, t: np.ndarray, dt: float, command: tuple | None
+) -> LoadReference:
     n = t.size
     if scenario.load is not None:
-        reference = load_reference(scenario.load, scenario.profile, t, dt)
+        reference = load_reference(scenario.load, scenario.profile, t, dt, command)
         for name, table in (("base", reference.base), ("gain", reference.gain)):
             if not np.all(np.isfinite(table)):
                 raise ParameterError(f"load: the torque reference ({name}) is not finite")
