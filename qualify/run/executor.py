@@ -31,11 +31,11 @@ from qualify.sinks.files import read_json
 from qualify.sinks.junit import write_junit
 from qualify.sinks.recording import (
     RECORDING_FILE,
+    RecordingMerge,
     RecordingOptions,
     logging_disabled_by_environment,
-    merge_recordings,
 )
-from qualify.sinks.report import render_campaign_report
+from qualify.sinks.report import render_campaign_page, render_run_pages
 from qualify.sinks.results import provenance, write_results
 
 MARKER = ".qualify-campaign"
@@ -240,7 +240,10 @@ def _execute(
     write_junit(folder / "junit.xml", name, runs)
     if enabled:
         parts = [folder / "runs" / r["id"] / RECORDING_FILE for r in runs]
-        merge_recordings([p for p in parts if p.is_file()], folder / f"{name}.rrd")
+        merge = RecordingMerge([p for p in parts if p.is_file()], folder / f"{name}.rrd")
     write_results(folder / "results.json", document)
-    render_campaign_report(folder, jobs=jobs)
+    render_run_pages(folder, jobs=jobs)  # while the recordings merge in the background
+    if enabled:
+        merge.finish()
+    render_campaign_page(folder)
     return CampaignOutcome(name, folder, document["verdict"], document["counts"], skipped)

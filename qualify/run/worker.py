@@ -25,7 +25,7 @@ from qualify.rig import Rig
 from qualify.rig.analysis import locked_torque_per_volt, zero_order_hold
 from qualify.sim import Scenario, SimOptions, simulate
 from qualify.sim.simulate import TorqueReference
-from qualify.sinks.files import atomic_write, write_json
+from qualify.sinks.files import atomic_write, file_entry, write_json
 from qualify.sinks.recording import RECORDING_FILE, RecordingOptions, write_run_recording
 
 SIGNALS_FILE = "signals.parquet"
@@ -94,9 +94,12 @@ def build(data: dict[str, Any]) -> tuple[Rig, Any, Scenario, SimOptions, RunCont
 
 
 def _write_parquet(path: Path, frame: pd.DataFrame) -> None:
+    """zstd-compressed Parquet without dictionary encoding (it only slows float columns)."""
     atomic_write(
         path,
-        lambda handle: frame.to_parquet(handle, engine="pyarrow", index=False, compression="zstd"),
+        lambda handle: frame.to_parquet(
+            handle, engine="pyarrow", index=False, compression="zstd", use_dictionary=False
+        ),
     )
 
 
@@ -194,6 +197,13 @@ def execute_run(
         except Exception as exc:  # the run's results stand; say why its recording is missing
             record["recording_error"] = f"{type(exc).__name__}: {exc}"
         timing["log_s"] = time.perf_counter() - logged
+    record["files"] = {
+        p.name: file_entry(p)
+        for p in (
+            directory / name for name in (SPEC_FILE, SIGNALS_FILE, BASELINE_FILE, RECORDING_FILE)
+        )
+        if p.is_file()
+    }
     record["wall_s"] = time.perf_counter() - start
     record["timing"] = timing
     write_json(directory / RESULT_FILE, record)

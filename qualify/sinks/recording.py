@@ -91,10 +91,17 @@ def minmax_indices(values: np.ndarray, bucket: int) -> np.ndarray:
     offsets = np.arange(0, whole, bucket)
     lo = offsets + np.argmin(blocks, axis=1)
     hi = offsets + np.argmax(blocks, axis=1)
-    tail = np.arange(whole, n)
-    if tail.size:
-        tail = np.unique([tail[np.argmin(values[whole:])], tail[np.argmax(values[whole:])]])
-    return np.unique(np.concatenate([lo, hi, tail]))
+    if whole < n:  # the last, partial bucket
+        tail = values[whole:]
+        lo = np.append(lo, whole + np.argmin(tail))
+        hi = np.append(hi, whole + np.argmax(tail))
+    # buckets are in order: each contributes its earlier extreme, then its later one
+    pairs = np.empty((lo.size, 2), dtype=np.int64)
+    pairs[:, 0] = np.minimum(lo, hi)
+    pairs[:, 1] = np.maximum(lo, hi)
+    keep = np.ones((lo.size, 2), dtype=bool)
+    keep[:, 1] = pairs[:, 1] != pairs[:, 0]  # a flat bucket: one point
+    return pairs[keep]
 
 
 def blueprint() -> rrb.Blueprint:
@@ -273,13 +280,35 @@ def _log_limits(rec: rr.RecordingStream, spec: dict[str, Any], signals: pd.DataF
             )
 
 
-def merge_recordings(parts: list[Path], target: Path) -> None:
-    """One .rrd holding every run as its own recording (``rerun rrd merge``), written atomically."""
-    tmp = target.with_name(f".{target.name}.tmp")
-    tmp.unlink(missing_ok=True)
-    command = [sys.executable, "-m", "rerun_cli", "rrd", "merge", *map(str, parts), "-o", str(tmp)]
-    result = subprocess.run(command, capture_output=True, text=True, check=False)
-    if result.returncode != 0 or not tmp.is_file():
-        tmp.unlink(missing_ok=True)
-        raise RuntimeError(f"rerun rrd merge failed: {result.stderr.strip()[-500:]}")
-    os.replace(tmp, target)
+class RecordingMerge:
+    """``rerun rrd merge`` of the runs' recordings into one file, running in the background.
+
+    ``start`` launches it; ``finish`` waits, checks it and renames the result
+    into place (so the campaign file is complete or absent, never partial).
+    """
+
+    def __init__(self, parts: list[Path], target: Path) -> None:
+        self.target = target
+        self.tmp = target.with_name(f".{target.name}.tmp")
+        self.tmp.unlink(missing_ok=True)
+        command = [
+            sys.executable,
+            "-m",
+            "rerun_cli",
+            "rrd",
+            "merge",
+            *map(str, parts),
+            "-o",
+            str(self.tmp),
+        ]
+        self.process = subprocess.Popen(
+            command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True
+        )
+
+    def finish(self) -> None:
+        """Wait for the merge; raise if it failed."""
+        _, stderr = self.process.communicate()
+        if self.process.returncode != 0 or not self.tmp.is_file():
+            self.tmp.unlink(missing_ok=True)
+            raise RuntimeError(f"rerun rrd merge failed: {stderr.strip()[-500:]}")
+        os.replace(self.tmp, self.target)

@@ -24,6 +24,7 @@ import numpy as np
 import pandas as pd
 
 from qualify import __version__
+from qualify.errors import QualifyError
 from qualify.evaluate.criteria import METRICS
 from qualify.evaluate.metrics import phasor
 from qualify.sinks.files import atomic_write, read_json
@@ -205,22 +206,25 @@ def _render_run_page_job(args: tuple[str, str, dict[str, Any]]) -> None:
 # ----------------------------------------------------------------------------- campaign page
 
 
-def _manifest(folder: Path) -> list[dict[str, Any]]:
+def _manifest(folder: Path, known: dict[str, dict[str, Any]]) -> list[dict[str, Any]]:
+    """Every artifact with size and SHA-256; ``known`` hashes (from the workers) are reused
+    when the file still has the recorded size."""
     files = []
     for path in sorted(folder.rglob("*")):
         if not path.is_file() or path.suffix == ".html" or path.name.startswith("."):
             continue
-        digest = hashlib.sha256()
-        with path.open("rb") as handle:
-            for block in iter(lambda: handle.read(1 << 20), b""):
-                digest.update(block)
-        files.append(
-            {
-                "path": str(path.relative_to(folder)),
-                "size": path.stat().st_size,
-                "sha256": digest.hexdigest(),
-            }
-        )
+        relative = str(path.relative_to(folder))
+        size = path.stat().st_size
+        entry = known.get(relative)
+        if entry is not None and entry["size"] == size:
+            sha256 = entry["sha256"]
+        else:
+            digest = hashlib.sha256()
+            with path.open("rb") as handle:
+                for block in iter(lambda: handle.read(1 << 20), b""):
+                    digest.update(block)
+            sha256 = digest.hexdigest()
+        files.append({"path": relative, "size": size, "sha256": sha256})
     return files
 
 
@@ -280,23 +284,36 @@ def _bode(document: dict[str, Any], folder: Path) -> list[str]:
     ]
 
 
-def render_campaign_report(folder: Path, jobs: int = 1) -> Path:
-    """Render a campaign's report (and its run pages) from its stored results."""
+def _results(folder: Path) -> dict[str, Any]:
     results_path = folder / "results.json"
     if not results_path.is_file():
-        from qualify.errors import QualifyError
-
         raise QualifyError(f"{folder}: no results.json; expected <out>/<campaign>")
-    document = read_json(results_path)
-    name = document["campaign"]["name"]
-    runs = document["runs"]
-    jobs_args = [(str(folder), name, r) for r in runs]
-    if jobs > 1 and len(runs) > 8:
+    return read_json(results_path)
+
+
+def render_run_pages(folder: Path, jobs: int = 1) -> None:
+    """Every run's page, on ``jobs`` processes."""
+    document = _results(folder)
+    jobs_args = [(str(folder), document["campaign"]["name"], r) for r in document["runs"]]
+    if jobs > 1 and len(jobs_args) > 8:
         with ProcessPoolExecutor(max_workers=jobs) as pool:
             list(pool.map(_render_run_page_job, jobs_args, chunksize=16))
     else:
         for job in jobs_args:
             _render_run_page_job(job)
+
+
+def render_campaign_report(folder: Path, jobs: int = 1) -> Path:
+    """Render a campaign's report and its run pages from its stored results."""
+    render_run_pages(folder, jobs)
+    return render_campaign_page(folder)
+
+
+def render_campaign_page(folder: Path) -> Path:
+    """The campaign's index.html and manifest.html (run pages rendered separately)."""
+    document = _results(folder)
+    name = document["campaign"]["name"]
+    runs = document["runs"]
 
     criteria = {c["id"]: c for c in document["criteria"]}
     statistics = []
@@ -378,7 +395,10 @@ def render_campaign_report(folder: Path, jobs: int = 1) -> Path:
         )
         if document.get("configuration", {}).get(key) is not None
     ]
-    manifest = _manifest(folder)
+    known = {
+        f"runs/{r['id']}/{file}": entry for r in runs for file, entry in r.get("files", {}).items()
+    }
+    manifest = _manifest(folder, known)
     total = sum(f["size"] for f in manifest)
     env = _environment()
     report_id = f"{name}-{provenance['campaign_sha256'][:8]}-{provenance['date_utc'][:10]}"
