@@ -13,6 +13,14 @@ Writes ``bench/results.json`` and prints a table. Measured now:
 - ``dask_overhead_per_run_s``: a 100-run campaign of 1 s runs (no logging) on
   a 2-worker Dask LocalCluster against the local 2-process pool, wall time
   difference per run (cluster start-up excluded).
+- ``peers``: the reference loop of issue 7 (seed rig, prescribed actuator,
+  AFSMC, 10 kHz, 10 s manoeuvre) in qualify and in plain peers (pure Python
+  RK4, scipy solve_ivp RK45 and LSODA between control samples, python-control
+  over 1 s extrapolated to 10 s); ``speedup_vs_solve_ivp_rk45``. The peers
+  must agree with qualify within 1 % on torque tracking or the bench fails.
+- ``batch_rtf_per_core``: 100 Monte Carlo runs of the case study, simulation
+  only, on 1 and on 2 worker processes; real-time factor per core, peak
+  memory per worker; ``length_scaling``: one run of 1, 10 and 100 s.
 - ``campaign_100``: a 100-run Monte Carlo of that case study on 2 workers,
   Rerun logging at 1 kHz and signals stored at 1 kHz: wall time, the time
   split into simulate / store / log (summed over runs), the recording's size
@@ -229,6 +237,12 @@ def main() -> None:
     campaign = campaign_100()
     report = report_1000()
     dask = dask_overhead()
+    from benchmarks.peers.compare import compare
+    from benchmarks.scaling import batch, length_scaling
+
+    batches = [batch(1), batch(2)]
+    lengths = length_scaling()
+    peers = compare()
     results = {
         "single_run_rtf": DURATION_S / median,
         "single_run_wall_s": median,
@@ -237,6 +251,11 @@ def main() -> None:
         "campaign_100": campaign,
         "report_1000": report,
         "dask": dask,
+        "peers": peers,
+        "batch": batches,
+        "batch_rtf_per_core": batches[1]["rtf_per_core"],
+        "length_scaling_wall_s": lengths,
+        "speedup_vs_solve_ivp_rk45": peers["scipy solve_ivp RK45"]["speedup"],
         "numpy": np.__version__,
     }
     OUT.parent.mkdir(parents=True, exist_ok=True)
@@ -265,6 +284,19 @@ def main() -> None:
         print(
             f"{'  Dask overhead per run [ms]':<34} {1000 * dask['dask_overhead_per_run_s']:>12.1f}"
         )
+    for b in batches:
+        label = f"100 runs on {b['workers']} core(s), sim only [s]"
+        print(f"{label:<34} {b['wall_s']:>12.2f}")
+        print(f"{'  real-time factor per core':<34} {b['rtf_per_core']:>12.1f}")
+        print(f"{'  peak memory per worker [MB]':<34} {b['peak_rss_MB']:>12.0f}")
+    for length, wall in lengths.items():
+        print(f"{'one run of ' + length.replace('_', ' ') + ' [s]':<34} {wall:>12.3f}")
+    print()
+    print(f"{'reference loop (10 s)':<38} {'wall [s]':>9} {'x slower':>9} {'agreement':>10}")
+    for name, row in peers.items():
+        note = "" if row["horizon_s"] == 10.0 else f"  (from {row['horizon_s']:g} s, extrapolated)"
+        agree = f"{100 * row['agreement']:.3f} %" if "agreement" in row else "-"
+        print(f"{name:<38} {row['wall_s_per_run']:>9.2f} {row['speedup']:>9.0f} {agree:>10}{note}")
     print(f"written to {OUT}")
 
 

@@ -25,7 +25,10 @@ ROOT = Path(__file__).resolve().parent.parent
 
 def _runs_without_timing(folder: Path) -> list[dict]:
     document = json.loads((folder / "results.json").read_text())
-    return [{k: v for k, v in r.items() if k not in ("wall_s", "timing", "files")} for r in document["runs"]]
+    return [
+        {k: v for k, v in r.items() if k not in ("wall_s", "timing", "files")}
+        for r in document["runs"]
+    ]
 
 
 def test_campaign_outputs_read_back(tmp_path: Path, capsys) -> None:

@@ -25,7 +25,10 @@ from tests.campaign_files import write_small  # noqa: E402
 
 def _runs(folder: Path) -> list[dict]:
     document = json.loads((folder / "results.json").read_text())
-    return [{k: v for k, v in r.items() if k not in ("wall_s", "timing", "files")} for r in document["runs"]]
+    return [
+        {k: v for k, v in r.items() if k not in ("wall_s", "timing", "files")}
+        for r in document["runs"]
+    ]
 
 
 @pytest.fixture(scope="module")
