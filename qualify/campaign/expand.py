@@ -21,7 +21,6 @@ import itertools
 import json
 import re
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -39,6 +38,7 @@ from qualify.campaign.schema import (
 from qualify.errors import ParameterError
 from qualify.rig import Rig
 from qualify.rig.params import override_problem
+from qualify.sinks.files import sha256_of
 
 _ADAPTERS = {
     "controller": TypeAdapter(ControllerSpec),
@@ -60,11 +60,8 @@ class RunSpec:
     inputs_sha256: str  # of data and the contents of every file it reads
 
 
-def _file_digest(path: str) -> str:
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
-
-
-def _files_of(data: dict[str, Any]) -> list[str]:
+def input_files(data: dict[str, Any]) -> list[str]:
+    """The files a run's specification reads (recorded profile, hinge-moment table)."""
     files = []
     if data.get("profile") and data["profile"].get("type") == "recorded":
         files.append(data["profile"]["file"])
@@ -76,8 +73,8 @@ def _files_of(data: dict[str, Any]) -> list[str]:
 
 def _digest(data: dict[str, Any]) -> str:
     digest = hashlib.sha256(json.dumps(data, sort_keys=True, default=str).encode())
-    for path in _files_of(data):
-        digest.update(_file_digest(path).encode())
+    for path in input_files(data):
+        digest.update(sha256_of(path).encode())
     return digest.hexdigest()
 
 

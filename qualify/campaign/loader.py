@@ -9,7 +9,6 @@ campaign file's folder.
 from __future__ import annotations
 
 import difflib
-import hashlib
 import re
 import types
 import typing
@@ -28,6 +27,7 @@ from qualify.loads import HingeTable
 from qualify.profiles import RecordedProfile
 from qualify.rig import Rig
 from qualify.rig.params import override_problem
+from qualify.sinks.files import sha256_of
 
 
 class CampaignError(QualifyError):
@@ -312,5 +312,6 @@ def load_campaign(path: Path) -> LoadedCampaign:
                     f"{path}:{line}: loads.{name}.coefficients.file: {exc}"
                 ) from None
     rig = _rig_of(campaign, path, document)
-    digest = hashlib.sha256(path.read_bytes()).hexdigest()
-    return LoadedCampaign(campaign=campaign, path=path, sha256=digest, rig=rig, document=document)
+    return LoadedCampaign(
+        campaign=campaign, path=path, sha256=sha256_of(path), rig=rig, document=document
+    )

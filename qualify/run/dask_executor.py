@@ -13,34 +13,19 @@ campaign-level files. A worker that dies mid-run costs that run a retry
 
 from __future__ import annotations
 
-import hashlib
 import socket
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
+from qualify.campaign.expand import input_files
 from qualify.errors import QualifyError
 from qualify.run.worker import execute_run
-from qualify.sinks.files import write_json
+from qualify.sinks.files import sha256_of, write_json
 from qualify.sinks.recording import RecordingOptions
 
 SCHEDULER_ENV = "QUALIFY_DASK_SCHEDULER"
-
-
-def _input_files(data: dict[str, Any]) -> list[str]:
-    files = []
-    profile = data.get("profile") or {}
-    if profile.get("type") == "recorded":
-        files.append(profile["file"])
-    coefficients = (data.get("load") or {}).get("coefficients") or {}
-    if coefficients.get("type") == "table":
-        files.append(coefficients["file"])
-    return files
-
-
-def _digest(path: str) -> str:
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
 def execute_run_on_worker(
@@ -53,7 +38,7 @@ def execute_run_on_worker(
     """``execute_run`` after checking that this worker reads the same input files as the client."""
     for path, expected in file_hashes.items():
         try:
-            found = _digest(path)
+            found = sha256_of(path)
         except OSError as exc:
             found, problem = None, f"cannot read it ({exc.strerror})"
         else:
@@ -117,7 +102,7 @@ def run_on_dask(
 
     futures = []
     for spec, run_dir in pending:
-        hashes = {path: _digest(path) for path in _input_files(spec["data"])}
+        hashes = {path: sha256_of(path) for path in input_files(spec["data"])}
         futures.append(
             client.submit(
                 execute_run_on_worker,

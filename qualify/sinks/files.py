@@ -14,13 +14,18 @@ _UMASK = os.umask(0)
 os.umask(_UMASK)
 
 
-def file_entry(path: Path) -> dict[str, Any]:
-    """Size and SHA-256 of a file, for the artifact manifest."""
+def sha256_of(path: Path | str) -> str:
+    """SHA-256 of a file's bytes (hex), read in blocks."""
     digest = hashlib.sha256()
-    with path.open("rb") as handle:
+    with Path(path).open("rb") as handle:
         for block in iter(lambda: handle.read(1 << 20), b""):
             digest.update(block)
-    return {"size": path.stat().st_size, "sha256": digest.hexdigest()}
+    return digest.hexdigest()
+
+
+def file_entry(path: Path) -> dict[str, Any]:
+    """Size and SHA-256 of a file, for the artifact manifest."""
+    return {"size": path.stat().st_size, "sha256": sha256_of(path)}
 
 
 def atomic_write(path: Path, write: Callable[[BinaryIO], None]) -> None:

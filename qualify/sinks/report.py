@@ -13,7 +13,6 @@ styles, scripts and SVG plots are inline.
 from __future__ import annotations
 
 import datetime as dt
-import hashlib
 import math
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
@@ -27,7 +26,7 @@ from qualify import __version__
 from qualify.errors import QualifyError
 from qualify.evaluate.criteria import METRICS
 from qualify.evaluate.metrics import phasor
-from qualify.sinks.files import atomic_write, read_json
+from qualify.sinks.files import atomic_write, read_json, sha256_of
 from qualify.sinks.plots import Band, Chart, Series, histogram, render
 from qualify.sinks.recording import RECORDING_FILE
 
@@ -216,14 +215,7 @@ def _manifest(folder: Path, known: dict[str, dict[str, Any]]) -> list[dict[str, 
         relative = str(path.relative_to(folder))
         size = path.stat().st_size
         entry = known.get(relative)
-        if entry is not None and entry["size"] == size:
-            sha256 = entry["sha256"]
-        else:
-            digest = hashlib.sha256()
-            with path.open("rb") as handle:
-                for block in iter(lambda: handle.read(1 << 20), b""):
-                    digest.update(block)
-            sha256 = digest.hexdigest()
+        sha256 = entry["sha256"] if entry is not None and entry["size"] == size else sha256_of(path)
         files.append({"path": relative, "size": size, "sha256": sha256})
     return files
 

@@ -15,25 +15,18 @@ from qualify.sinks.files import write_json
 _PACKAGES = ("numpy", "scipy", "numba", "pandas", "pydantic", "pyarrow", "rerun-sdk")
 
 
+def _git(folder: Path, *args: str) -> str:
+    result = subprocess.run(
+        ["git", *args], cwd=folder, capture_output=True, text=True, check=True, timeout=5
+    )
+    return result.stdout.strip()
+
+
 def git_commit(folder: Path) -> str | None:
     """The git commit of the folder's repository, if it is one (and 'dirty' if modified)."""
     try:
-        commit = subprocess.run(
-            ["git", "rev-parse", "HEAD"],
-            cwd=folder,
-            capture_output=True,
-            text=True,
-            check=True,
-            timeout=5,
-        ).stdout.strip()
-        dirty = subprocess.run(
-            ["git", "status", "--porcelain"],
-            cwd=folder,
-            capture_output=True,
-            text=True,
-            check=True,
-            timeout=5,
-        ).stdout.strip()
+        commit = _git(folder, "rev-parse", "HEAD")
+        dirty = _git(folder, "status", "--porcelain")
     except (OSError, subprocess.SubprocessError):
         return None
     return f"{commit}-dirty" if dirty else commit
