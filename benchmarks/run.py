@@ -21,6 +21,9 @@ Writes ``bench/results.json`` and prints a table. Measured now:
 - ``batch_rtf_per_core``: 100 Monte Carlo runs of the case study, simulation
   only, on 1 and on 2 worker processes; real-time factor per core, peak
   memory per worker; ``length_scaling``: one run of 1, 10 and 100 s.
+- ``campaign_1000_runs_wall_s``: a 1000-run Monte Carlo of the 10 s case study on
+  2 workers, Rerun at 1 kHz, signals stored at 1 kHz, results, JUnit and the
+  full HTML report, end to end, with the time split (about 11 GB of output).
 - ``campaign_100``: a 100-run Monte Carlo of that case study on 2 workers,
   Rerun logging at 1 kHz and signals stored at 1 kHz: wall time, the time
   split into simulate / store / log (summed over runs), the recording's size
@@ -96,20 +99,25 @@ monte_carlo:
 """
 
 
-def campaign_100() -> dict[str, float]:
-    """Wall time and time split of a 100-run campaign with logging, on 2 workers."""
+def campaign_100(count: int = 100) -> dict[str, float]:
+    """Wall time and time split of a Monte Carlo campaign with logging, on 2 workers."""
     from qualify.campaign.expand import expand
     from qualify.campaign.loader import load_campaign
     from qualify.run.executor import run_campaign
+    from qualify.sinks.report import render_campaign_page, render_run_pages
 
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "bench.yaml"
-        path.write_text(CAMPAIGN_100)
+        path.write_text(CAMPAIGN_100.replace("runs: 100", f"runs: {count}"))
         loaded = load_campaign(path)
         start = time.perf_counter()
         run_campaign(loaded, expand(loaded), Path(tmp) / "out", jobs=2, progress=False)
         wall = time.perf_counter() - start
         folder = Path(tmp) / "out" / "bench-100"
+        start_report = time.perf_counter()
+        render_run_pages(folder, jobs=2)
+        render_campaign_page(folder)
+        report_s = time.perf_counter() - start_report
         runs = json.loads((folder / "results.json").read_text())["runs"]
         split = {
             k: sum(r["timing"].get(k, 0.0) for r in runs)
@@ -122,6 +130,7 @@ def campaign_100() -> dict[str, float]:
             "log_over_simulate": split["log_s"] / split["simulate_s"],
             "recording_bytes_per_simulated_s": statistics.mean(sizes) / DURATION_S,
             "merged_recording_bytes": (folder / "bench-100.rrd").stat().st_size,
+            "report_rerender_s": report_s,
         }
 
 
@@ -235,6 +244,7 @@ def main() -> None:
     walls = single_run_wall_s()
     median = statistics.median(walls)
     campaign = campaign_100()
+    campaign_1000 = campaign_100(1000)
     report = report_1000()
     dask = dask_overhead()
     from benchmarks.peers.compare import compare
@@ -249,6 +259,8 @@ def main() -> None:
         "single_run_wall_s_all": walls,
         "cold_start_s": cold,
         "campaign_100": campaign,
+        "campaign_1000": campaign_1000,
+        "campaign_1000_runs_wall_s": campaign_1000["wall_s"],
         "report_1000": report,
         "dask": dask,
         "peers": peers,
@@ -270,6 +282,10 @@ def main() -> None:
     print(f"{'  logging / simulation time':<34} {campaign['log_over_simulate']:>12.2f}")
     kb = campaign["recording_bytes_per_simulated_s"] / 1e3
     print(f"{'  recording [kB / simulated s]':<34} {kb:>12.1f}")
+    print(f"{'1000-run campaign end to end [s]':<34} {campaign_1000['wall_s']:>12.1f}")
+    for key in ("simulate_s", "store_s", "log_s"):
+        print(f"{'  summed over runs: ' + key:<34} {campaign_1000[key]:>12.1f}")
+    print(f"{'  report re-render [s]':<34} {campaign_1000['report_rerender_s']:>12.1f}")
     print(f"{'1000-run report, render [s]':<34} {report['render_wall_s']:>12.2f}")
     print(f"{'  per run [ms]':<34} {report['render_per_run_ms']:>12.2f}")
     print(f"{'  index.html [kB]':<34} {report['index_html_bytes'] / 1e3:>12.0f}")
