@@ -249,7 +249,8 @@ def simulate(
     th_a_start = prescribed[0, 0] if mode == ACTUATOR_PRESCRIBED else 0.0
     x[X_THM] = th_a_start  # the rig starts at rest with the shaft untwisted
     stored_start = stored_energy(x, mode, th_a_start, p)
-    out = np.zeros((N_SIGNALS + len(controller.diagnostics), n_steps))
+    # every element is written by the kernel before it is read (a diverged run raises instead)
+    out = np.empty((N_SIGNALS + len(controller.diagnostics), n_steps))
     status, k_stop, state_index = run_kernel(
         p,
         servo_constants(rig.actuator),
