@@ -87,7 +87,7 @@ def test_monte_carlo_draws_follow_the_campaign_seed(tmp_path: Path) -> None:
 
 
 def test_killed_campaign_resumes_to_the_same_results(tmp_path: Path) -> None:
-    campaign = write_small(tmp_path, runs=6, duration=1.0)
+    campaign = write_small(tmp_path, runs=6, duration=3.0)  # ~0.3 s a run: the kill lands mid-way
     reference = tmp_path / "reference"
     main(["run", str(campaign), "--out", str(reference), "--jobs", "1"])
 

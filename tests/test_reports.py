@@ -8,6 +8,7 @@ Screenshots are kept in test-artifacts/.
 from __future__ import annotations
 
 import json
+import os
 import shutil
 from pathlib import Path
 
@@ -17,8 +18,10 @@ from qualify.cli import main
 
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
 ARTIFACTS = Path(__file__).resolve().parent.parent / "test-artifacts"
+# Outside CI a machine without Chromium skips these; in CI they must run.
 pytestmark = pytest.mark.skipif(
-    not Path(CHROMIUM).exists(), reason="needs Debian's chromium (make test installs it)"
+    not Path(CHROMIUM).exists() and not os.environ.get("CI"),
+    reason="needs Debian's chromium (make test installs it)",
 )
 HOSTILE = '<script>window.pwned = 1</script><b>bold</b> & "quotes"'
 
@@ -55,6 +58,7 @@ def reports(tmp_path_factory) -> Path:
 def browser():
     from playwright.sync_api import sync_playwright
 
+    assert Path(CHROMIUM).exists(), f"{CHROMIUM} is missing: make test installs Debian's chromium"
     args = [
         "--no-sandbox",
         "--disable-gpu",
