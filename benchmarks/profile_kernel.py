@@ -51,10 +51,9 @@ def main() -> None:
             start = time.perf_counter()
             simulate(rig, controller, scenario)
             totals.append(time.perf_counter() - start)
-        kernel = min(kernel_times)
-        print(
-            f"{label:<34} {1e3 * kernel:>10.1f} {1e9 * kernel / STEPS:>8.0f} {1e3 * min(totals):>9.1f}"
-        )
+        kernel, total = min(kernel_times), min(totals)
+        per_step = 1e9 * kernel / STEPS
+        print(f"{label:<34} {1e3 * kernel:>10.1f} {per_step:>8.0f} {1e3 * total:>9.1f}")
     module.run_kernel = original
 
 
