@@ -16,7 +16,7 @@ from typing import Literal
 import numpy as np
 import pandas as pd
 
-from qualify.evaluate.metrics import phasor
+from qualify.evaluate.metrics import TrackingError, phasor, position_tracking, torque_tracking
 
 PASS, FAIL, ERROR = "pass", "fail", "error"
 _SEVERITY = {PASS: 0, FAIL: 1, ERROR: 2}
@@ -60,24 +60,18 @@ class Metric:
     compute: Compute = field(repr=False)
 
 
-def _worst(error: np.ndarray, t: np.ndarray) -> tuple[float, float]:
-    i = int(np.argmax(np.abs(error)))
-    return float(abs(error[i])), float(t[i])
+def _torque(w: pd.DataFrame) -> TrackingError:
+    return torque_tracking(w)  # the window is already cut
 
 
-def _torque_error(w: pd.DataFrame) -> np.ndarray:
-    return (w.torque_load_Nm - w.torque_ref_Nm).to_numpy()
-
-
-def _position_error_deg(w: pd.DataFrame) -> np.ndarray:
-    return np.degrees((w.theta_a_rad - w.theta_cmd_rad).to_numpy())
-
-
-def _peak_reference(w: pd.DataFrame) -> float:
-    peak = float(w.torque_ref_Nm.abs().max())
-    if peak == 0.0:
+def _percent_of_peak(value: float, tracking: TrackingError) -> float:
+    if tracking.peak_reference == 0.0:
         raise EvaluationError("the torque reference is zero in the window: no % of peak")
-    return peak
+    return 100.0 * value / tracking.peak_reference
+
+
+def _position(w: pd.DataFrame) -> TrackingError:
+    return position_tracking(w)
 
 
 def _rms(x: np.ndarray) -> float:
@@ -133,20 +127,32 @@ def _settling(w: pd.DataFrame, ctx: RunContext) -> MetricValue:
     return MetricValue(float(t[last + 1] - t[0]), float(t[last + 1]))
 
 
+def _torque_rms_pct(w: pd.DataFrame, ctx: RunContext) -> MetricValue:
+    tracking = _torque(w)
+    return MetricValue(_percent_of_peak(tracking.rms, tracking))
+
+
+def _position_max_deg(w: pd.DataFrame, ctx: RunContext) -> MetricValue:
+    tracking = _position(w)
+    return MetricValue(math.degrees(tracking.max), tracking.time_of_max_s)
+
+
 def _torque_max_pct(w: pd.DataFrame, ctx: RunContext) -> MetricValue:
-    peak, when = _worst(_torque_error(w), w.time_s.to_numpy())
-    return MetricValue(100.0 * peak / _peak_reference(w), when)
+    tracking = _torque(w)
+    return MetricValue(_percent_of_peak(tracking.max, tracking), tracking.time_of_max_s)
 
 
 def _surplus_peak(w: pd.DataFrame, ctx: RunContext) -> MetricValue:
-    return MetricValue(*_worst(_torque_error(w), w.time_s.to_numpy()))
+    tracking = _torque(w)
+    return MetricValue(tracking.max, tracking.time_of_max_s)
 
 
 def _suppression(w: pd.DataFrame, ctx: RunContext) -> MetricValue:
     if not ctx.baseline_surplus_peak_Nm:
         raise EvaluationError("no uncompensated baseline for the suppression ratio")
-    peak, when = _worst(_torque_error(w), w.time_s.to_numpy())
-    return MetricValue(100.0 * (1.0 - peak / ctx.baseline_surplus_peak_Nm), when)
+    tracking = _torque(w)
+    suppression = 100.0 * (1.0 - tracking.max / ctx.baseline_surplus_peak_Nm)
+    return MetricValue(suppression, tracking.time_of_max_s)
 
 
 def _saturation(w: pd.DataFrame, ctx: RunContext) -> MetricValue:
@@ -162,21 +168,21 @@ METRICS: dict[str, Metric] = {
             "Nm",
             "max",
             "RMS of T_L - T_r",
-            lambda w, c: MetricValue(_rms(_torque_error(w))),
+            lambda w, c: MetricValue(_torque(w).rms),
         ),
         Metric(
             "torque_max_Nm",
             "Nm",
             "max",
             "largest |T_L - T_r|",
-            lambda w, c: MetricValue(*_worst(_torque_error(w), w.time_s.to_numpy())),
+            _surplus_peak,
         ),
         Metric(
             "torque_rms_pct",
             "%",
             "max",
             "RMS of T_L - T_r in % of the peak |T_r|",
-            lambda w, c: MetricValue(100.0 * _rms(_torque_error(w)) / _peak_reference(w)),
+            _torque_rms_pct,
         ),
         Metric(
             "torque_max_pct",
@@ -190,14 +196,14 @@ METRICS: dict[str, Metric] = {
             "deg",
             "max",
             "RMS of theta_a - theta_cmd",
-            lambda w, c: MetricValue(_rms(_position_error_deg(w))),
+            lambda w, c: MetricValue(math.degrees(_position(w).rms)),
         ),
         Metric(
             "position_max_deg",
             "deg",
             "max",
             "largest |theta_a - theta_cmd|",
-            lambda w, c: MetricValue(*_worst(_position_error_deg(w), w.time_s.to_numpy())),
+            _position_max_deg,
         ),
         Metric(
             "double_ten_gain_error_pct",
