@@ -9,14 +9,16 @@ from __future__ import annotations
 import math
 import re
 
+from qualify.units import DEG_PER_RAD
+
 # unit -> (kind, factor to the kind's reference unit)
 UNITS: dict[str, tuple[str, float]] = {
     "Nm": ("torque", 1.0),
     "mNm": ("torque", 1e-3),
     "kNm": ("torque", 1e3),
     "deg": ("angle", 1.0),
-    "rad": ("angle", 180.0 / math.pi),
-    "mrad": ("angle", 0.180 / math.pi),
+    "rad": ("angle", DEG_PER_RAD),
+    "mrad": ("angle", 1e-3 * DEG_PER_RAD),
     "%": ("ratio", 1.0),
     "pct": ("ratio", 1.0),
     "s": ("time", 1.0),

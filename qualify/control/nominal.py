@@ -43,8 +43,3 @@ class NominalRig(StrictModel):
             * (self.amplifier_gain_V_per_V)
             / (J * R)
         )
-
-    @property
-    def static_gain_Nm_per_V(self) -> float:
-        """Stall torque per volt of amplifier input, k_t k_u / R [Nm/V]."""
-        return self.torque_constant_Nm_per_A * self.amplifier_gain_V_per_V / self.resistance_ohm

@@ -24,7 +24,6 @@ own range otherwise), ISA from -0.5 to 32 km.
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 from typing import Annotated, Literal
 
@@ -37,8 +36,8 @@ from qualify.errors import QualifyError
 from qualify.fields import Finite, NonNegative, Positive, StrictModel
 from qualify.loads.atmosphere import GAMMA, density, speed_of_sound, temperature_pressure
 from qualify.profiles.base import FlightConditions
+from qualify.units import RAD_PER_DEG
 
-RAD_PER_DEG = math.pi / 180.0
 AngleSource = Literal["commanded", "measured"]
 
 

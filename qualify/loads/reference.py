@@ -44,11 +44,6 @@ class LoadReference:
     base: np.ndarray
     gain: np.ndarray
 
-    @property
-    def uses_measured_angle(self) -> bool:
-        """True when the loop must add gain x measured angle."""
-        return self.gain.shape[0] > 0
-
 
 def _constant_conditions(profile: Profile) -> bool:
     """Synthetic and function profiles fly at constant conditions; recorded ones may not."""

@@ -23,7 +23,6 @@ and last values are held.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
@@ -37,11 +36,12 @@ from qualify.errors import QualifyError
 from qualify.fields import StrictModel
 from qualify.profiles.base import Command, FlightConditions
 from qualify.profiles.synthetic import ConstantFlight
+from qualify.units import RAD_PER_DEG
 
 _UNITS = {
     "time": {"s": 1.0, "ms": 1e-3},
-    "theta_cmd": {"deg": math.pi / 180.0, "rad": 1.0},
-    "alpha": {"deg": math.pi / 180.0, "rad": 1.0},
+    "theta_cmd": {"deg": RAD_PER_DEG, "rad": 1.0},
+    "alpha": {"deg": RAD_PER_DEG, "rad": 1.0},
     "altitude": {"m": 1.0},
     "airspeed": {"m_s": 1.0},
 }

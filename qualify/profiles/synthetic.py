@@ -17,8 +17,8 @@ from pydantic import Field, model_validator
 
 from qualify.fields import Finite, NonNegative, Positive, StrictModel
 from qualify.profiles.base import Command, FlightConditions
+from qualify.units import RAD_PER_DEG
 
-RAD = math.pi / 180.0
 DEFAULT_MACH = 0.8
 
 
@@ -52,7 +52,7 @@ class ConstantFlight(StrictModel):
         ones = np.ones_like(t, dtype=float)
         return FlightConditions(
             altitude_m=self.altitude_m * ones,
-            alpha_rad=self.alpha_deg * RAD * ones,
+            alpha_rad=self.alpha_deg * RAD_PER_DEG * ones,
             mach=None if self.mach is None else self.mach * ones,
             airspeed_m_s=None if self.airspeed_m_s is None else self.airspeed_m_s * ones,
         )
@@ -81,8 +81,8 @@ def _sines(t: np.ndarray, components: list[SineComponent], offset_rad: float) ->
     accel = np.zeros_like(angle)
     for c in components:
         w = 2 * math.pi * c.frequency_Hz
-        a = c.amplitude_deg * RAD
-        phase = w * t + c.phase_deg * RAD
+        a = c.amplitude_deg * RAD_PER_DEG
+        phase = w * t + c.phase_deg * RAD_PER_DEG
         s, co = np.sin(phase), np.cos(phase)
         angle += a * s
         rate += a * w * co
@@ -106,7 +106,7 @@ class SineProfile(_Synthetic):
             frequency_Hz=self.frequency_Hz,
             phase_deg=self.phase_deg,
         )
-        return _sines(t, [component], self.offset_deg * RAD)
+        return _sines(t, [component], self.offset_deg * RAD_PER_DEG)
 
 
 class MultiSineProfile(_Synthetic):
@@ -118,7 +118,7 @@ class MultiSineProfile(_Synthetic):
 
     def command(self, t: np.ndarray) -> Command:
         """Angle, rate, acceleration (SI)."""
-        return _sines(t, self.components, self.offset_deg * RAD)
+        return _sines(t, self.components, self.offset_deg * RAD_PER_DEG)
 
 
 class ChirpProfile(_Synthetic):
@@ -144,7 +144,7 @@ class ChirpProfile(_Synthetic):
             phase = 2 * math.pi * f0 * (growth - 1) / r if r != 0 else 2 * math.pi * f0 * t
             dphase = 2 * math.pi * f0 * growth
             ddphase = 2 * math.pi * f0 * r * growth
-        a = self.amplitude_deg * RAD
+        a = self.amplitude_deg * RAD_PER_DEG
         s, c = np.sin(phase), np.cos(phase)
         return a * s, a * c * dphase, a * (c * ddphase - s * dphase * dphase)
 
@@ -159,7 +159,7 @@ class StepProfile(_Synthetic):
 
     def command(self, t: np.ndarray) -> Command:
         """Angle (SI); rate and acceleration are zero (the jump is not differentiated)."""
-        angle = (self.initial_deg + self.amplitude_deg * (t >= self.step_time_s)) * RAD
+        angle = (self.initial_deg + self.amplitude_deg * (t >= self.step_time_s)) * RAD_PER_DEG
         return angle, np.zeros_like(angle), np.zeros_like(angle)
 
 
@@ -173,7 +173,7 @@ class StepSequenceProfile(_Synthetic):
     def command(self, t: np.ndarray) -> Command:
         """Angle (SI); rate and acceleration zero."""
         index = np.minimum((t // self.dwell_s).astype(int), len(self.levels_deg) - 1)
-        angle = np.asarray(self.levels_deg)[np.maximum(index, 0)] * RAD
+        angle = np.asarray(self.levels_deg)[np.maximum(index, 0)] * RAD_PER_DEG
         return angle, np.zeros_like(angle), np.zeros_like(angle)
 
 
@@ -188,7 +188,7 @@ class TrapezoidProfile(_Synthetic):
 
     def command(self, t: np.ndarray) -> Command:
         """Angle and rate (SI); acceleration zero (corners not differentiated)."""
-        a = self.amplitude_deg * RAD
+        a = self.amplitude_deg * RAD_PER_DEG
         t1 = self.start_s
         t2, t3 = t1 + self.ramp_s, t1 + self.ramp_s + self.hold_s
         t4 = t3 + self.ramp_s
@@ -250,7 +250,7 @@ class ManoeuvreProfile(_Synthetic):
     def command(self, t: np.ndarray) -> Command:
         """Angle, rate, acceleration (SI); held at the last waypoint after it."""
         times = np.array([w.time_s for w in self.waypoints])
-        angles = np.array([w.angle_deg for w in self.waypoints]) * RAD * self.scale
+        angles = np.array([w.angle_deg for w in self.waypoints]) * RAD_PER_DEG * self.scale
         i = np.clip(np.searchsorted(times, t, side="right") - 1, 0, len(times) - 2)
         span = times[i + 1] - times[i]
         x = np.clip((t - times[i]) / span, 0.0, 1.0)

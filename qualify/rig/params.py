@@ -184,11 +184,6 @@ class ActuatorUnderTest(StrictModel):
         """Rotor inertia reflected through the gear plus the output inertia [kg m^2]."""
         return self.motor.rotor_inertia_kg_m2 * self.gear_ratio**2 + self.output_inertia_kg_m2
 
-    @property
-    def no_load_rate_rad_s(self) -> float:
-        """Output speed at which the back-emf equals the supply [rad/s]."""
-        return self.supply_voltage_V / (self.motor.back_emf_constant_V_s_per_rad * self.gear_ratio)
-
 
 class Rig(StrictModel):
     """The whole simulated rig: loading motor, shaft and sensors, friction, actuator."""

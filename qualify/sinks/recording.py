@@ -32,7 +32,8 @@ import pandas as pd
 import rerun as rr
 import rerun.blueprint as rrb
 
-DEG_PER_RAD = 180.0 / np.pi
+from qualify.units import DEG_PER_RAD
+
 RECORDING_FILE = "recording.rrd"
 
 # entity path, signal column, label, factor from SI to the unit shown

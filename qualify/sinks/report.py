@@ -29,6 +29,7 @@ from qualify.evaluate.metrics import phasor
 from qualify.sinks.files import atomic_write, read_json, sha256_of
 from qualify.sinks.plots import Band, Chart, Series, histogram, render
 from qualify.sinks.recording import RECORDING_FILE
+from qualify.units import DEG_PER_RAD
 
 TEMPLATES = Path(__file__).resolve().parent.parent.parent / "templates"
 SIGNALS_FILE = "signals.parquet"
@@ -114,7 +115,7 @@ def run_charts(signals: pd.DataFrame, record: dict[str, Any], spec: dict[str, An
     peak = float(signals.torque_ref_Nm.abs().max()) or 1.0
     bands = _limit_band(criteria, ("torque_max_Nm", "surplus_peak_Nm"), end)
     bands += _limit_band(criteria, ("torque_max_pct",), end, peak / 100.0)
-    deg = 180.0 / math.pi
+    deg = DEG_PER_RAD
     charts = [
         Chart(
             "Torque: reference and load",
