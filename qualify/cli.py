@@ -105,7 +105,9 @@ def _run(args: argparse.Namespace) -> int:
 
     campaigns = _load_all(args.campaigns)  # everything is validated before anything runs
     jobs = args.jobs or os.cpu_count() or 1
-    scheduler = args.scheduler or os.environ.get("QUALIFY_DASK_SCHEDULER")
+    from qualify.run.dask_executor import SCHEDULER_ENV
+
+    scheduler = args.scheduler or os.environ.get(SCHEDULER_ENV)
     status = EXIT_PASS
     for loaded, specs in campaigns:
         executor = args.executor or loaded.campaign.execution.executor

@@ -28,11 +28,9 @@ from pydantic import TypeAdapter, ValidationError
 
 from qualify.campaign.loader import CampaignError, LoadedCampaign
 from qualify.campaign.schema import (
+    ADAPTERS,
     SELECTOR_AXES,
-    ControllerSpec,
     Dispersion,
-    LoadSpec,
-    ProfileSpec,
     SineTorqueReference,
 )
 from qualify.errors import ParameterError
@@ -40,12 +38,7 @@ from qualify.rig import Rig
 from qualify.rig.params import override_problem
 from qualify.sinks.files import sha256_of
 
-_ADAPTERS = {
-    "controller": TypeAdapter(ControllerSpec),
-    "load": TypeAdapter(LoadSpec),
-    "profile": TypeAdapter(ProfileSpec),
-    "torque_reference": TypeAdapter(SineTorqueReference),
-}
+_ADAPTERS = {**ADAPTERS, "torque_reference": TypeAdapter(SineTorqueReference)}
 
 
 @dataclass(frozen=True)

@@ -11,7 +11,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import Field, field_validator, model_validator
+from pydantic import Field, TypeAdapter, field_validator, model_validator
 
 from qualify.campaign.quantities import QuantityError, to_unit
 from qualify.control import AdaptiveFuzzySlidingMode, OpenLoop, PidFeedforward, SlidingMode
@@ -45,6 +45,11 @@ ProfileSpec = Annotated[
     Field(discriminator="type"),
 ]
 LoadSpec = Annotated[ProportionalLoad | HingeMomentLoad, Field(discriminator="type")]
+ADAPTERS = {  # validate one part of a run specification (expand and the workers use them)
+    "controller": TypeAdapter(ControllerSpec),
+    "load": TypeAdapter(LoadSpec),
+    "profile": TypeAdapter(ProfileSpec),
+}
 MetricName = Literal[tuple(METRICS)]  # type: ignore[valid-type]
 PARAMETER_ROOTS = ("rig", "controller", "load", "profile", "torque_reference")
 SELECTOR_AXES = {"profile": "profiles", "load": "loads", "controller": "controllers"}

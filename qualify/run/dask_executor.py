@@ -21,7 +21,7 @@ from typing import Any
 
 from qualify.campaign.expand import input_files
 from qualify.errors import QualifyError
-from qualify.run.worker import execute_run
+from qualify.run.worker import RESULT_FILE, execute_run, record_header
 from qualify.sinks.files import sha256_of, write_json
 from qualify.sinks.recording import RecordingOptions
 
@@ -45,11 +45,7 @@ def execute_run_on_worker(
             problem = "its content differs from the client's"
         if found != expected:
             record = {
-                "id": spec["id"],
-                "index": spec["index"],
-                "seed": spec["seed"],
-                "parameters": spec["parameters"],
-                "inputs_sha256": spec["inputs_sha256"],
+                **record_header(spec),
                 "verdict": "error",
                 "criteria": [],
                 "error": (
@@ -57,7 +53,7 @@ def execute_run_on_worker(
                     "files must be on a path every Dask worker can read"
                 ),
             }
-            write_json(Path(run_dir) / "result.json", record)
+            write_json(Path(run_dir) / RESULT_FILE, record)
             return record
     return execute_run(spec, run_dir, application_id, recording)
 

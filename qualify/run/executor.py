@@ -81,10 +81,6 @@ def warm_up() -> None:
     simulate(Rig(), OpenLoop(), Scenario(duration_s=0.001, actuator="locked"))
 
 
-def _spec_dict(spec: RunSpec) -> dict[str, Any]:
-    return asdict(spec)
-
-
 def campaign_document(loaded: LoadedCampaign, runs: list[dict[str, Any]]) -> dict[str, Any]:
     """The content of results.json for these run records."""
     c = loaded.campaign
@@ -166,7 +162,6 @@ def run_campaign(
             resume,
             progress,
             recording,
-            enabled,
             application_id,
             executor,
             client,
@@ -181,7 +176,6 @@ def _execute(
     resume: bool,
     progress: bool,
     recording: RecordingOptions,
-    enabled: bool,
     application_id: str,
     executor: str,
     client: Any,
@@ -209,28 +203,21 @@ def _execute(
         bar.set_postfix(failures=failures, refresh=False)
         bar.update()
 
-    if executor == "dask" and pending:
+    work = [(asdict(spec), str(folder / "runs" / spec.id)) for spec in pending]
+    if executor == "dask" and work:
         from qualify.run.dask_executor import run_on_dask
 
-        work = [(_spec_dict(spec), str(folder / "runs" / spec.id)) for spec in pending]
         run_on_dask(client, work, application_id, recording, collect)
-    elif jobs <= 1 or len(pending) <= 1:
-        for spec in pending:
-            run_dir = str(folder / "runs" / spec.id)
-            collect(execute_run(_spec_dict(spec), run_dir, application_id, recording))
+    elif jobs <= 1 or len(work) <= 1:
+        for spec, run_dir in work:
+            collect(execute_run(spec, run_dir, application_id, recording))
     else:
         warm_up()
         context = multiprocessing.get_context("fork")  # workers inherit the compiled kernel
         with ProcessPoolExecutor(max_workers=jobs, mp_context=context) as pool:
             futures = [
-                pool.submit(
-                    execute_run,
-                    _spec_dict(spec),
-                    str(folder / "runs" / spec.id),
-                    application_id,
-                    recording,
-                )
-                for spec in pending
+                pool.submit(execute_run, spec, run_dir, application_id, recording)
+                for spec, run_dir in work
             ]
             for future in as_completed(futures):
                 collect(future.result())
@@ -238,12 +225,12 @@ def _execute(
     runs = [records[i] for i in sorted(records)]
     document = campaign_document(loaded, runs)
     write_junit(folder / "junit.xml", name, runs)
-    if enabled:
+    if recording.enabled:
         parts = [folder / "runs" / r["id"] / RECORDING_FILE for r in runs]
         merge = RecordingMerge([p for p in parts if p.is_file()], folder / f"{name}.rrd")
     write_results(folder / "results.json", document)
     render_run_pages(folder, jobs=jobs)  # while the recordings merge in the background
-    if enabled:
+    if recording.enabled:
         merge.finish()
     render_campaign_page(folder)
     return CampaignOutcome(name, folder, document["verdict"], document["counts"], skipped)

@@ -15,9 +15,8 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
-from pydantic import TypeAdapter
 
-from qualify.campaign.schema import ControllerSpec, LoadSpec, ProfileSpec, SineTorqueReference
+from qualify.campaign.schema import ADAPTERS, SineTorqueReference
 from qualify.control import OpenLoop
 from qualify.errors import QualifyError
 from qualify.evaluate.criteria import ERROR, RunContext, evaluate, window, worst_verdict
@@ -32,9 +31,6 @@ SIGNALS_FILE = "signals.parquet"
 BASELINE_FILE = "baseline.parquet"
 RESULT_FILE = "result.json"
 SPEC_FILE = "spec.json"
-_CONTROLLER = TypeAdapter(ControllerSpec)
-_LOAD = TypeAdapter(LoadSpec)
-_PROFILE = TypeAdapter(ProfileSpec)
 
 
 def _sine_reference(spec: SineTorqueReference) -> TorqueReference:
@@ -51,9 +47,9 @@ def _sine_reference(spec: SineTorqueReference) -> TorqueReference:
 def build(data: dict[str, Any]) -> tuple[Rig, Any, Scenario, SimOptions, RunContext]:
     """The simulation objects a run specification describes."""
     rig = Rig.model_validate(data["rig"])
-    controller = _CONTROLLER.validate_python(data["controller"])
-    profile = _PROFILE.validate_python(data["profile"]) if data.get("profile") else None
-    load = _LOAD.validate_python(data["load"]) if data.get("load") else None
+    controller = ADAPTERS["controller"].validate_python(data["controller"])
+    profile = ADAPTERS["profile"].validate_python(data["profile"]) if data.get("profile") else None
+    load = ADAPTERS["load"].validate_python(data["load"]) if data.get("load") else None
     reference_spec = data.get("torque_reference")
     reference = SineTorqueReference.model_validate(reference_spec) if reference_spec else None
     simulation = data["simulation"]
@@ -127,6 +123,11 @@ def judge(
     return results
 
 
+def record_header(spec: dict[str, Any]) -> dict[str, Any]:
+    """The fields every run record starts with, taken from its specification."""
+    return {key: spec[key] for key in ("id", "index", "seed", "parameters", "inputs_sha256")}
+
+
 def execute_run(
     spec: dict[str, Any],
     run_dir: str,
@@ -141,13 +142,7 @@ def execute_run(
     start = time.perf_counter()
     timing: dict[str, float] = {}
     signals = None
-    record: dict[str, Any] = {
-        "id": spec["id"],
-        "index": spec["index"],
-        "seed": spec["seed"],
-        "parameters": spec["parameters"],
-        "inputs_sha256": spec["inputs_sha256"],
-    }
+    record = record_header(spec)
     try:
         data = spec["data"]
         write_json(directory / SPEC_FILE, data)

@@ -226,6 +226,11 @@ def _bode(document: dict[str, Any], folder: Path) -> list[str]:
     reference = (document.get("configuration") or {}).get("torque_reference")
     if not reference:
         return []
+    # settle as the double-ten criteria do (their window's start)
+    starts = [
+        c["window"]["start_s"] for c in document["criteria"] if c["metric"].startswith("double_ten")
+    ]
+    settle_s = min(starts, default=0.0)
     by_controller: dict[str, list[tuple[float, complex]]] = {}
     for run in document["runs"]:
         path = folder / "runs" / run["id"] / SIGNALS_FILE
@@ -234,7 +239,7 @@ def _bode(document: dict[str, Any], folder: Path) -> list[str]:
             continue
         frequency = read_json(spec_path)["torque_reference"]["frequency_Hz"]
         signals = pd.read_parquet(path)
-        window = signals[signals.time_s >= 0.4] if signals.time_s.iloc[-1] > 0.8 else signals
+        window = signals[signals.time_s >= settle_s]
         t = window.time_s.to_numpy()
         ratio = phasor(t, window.torque_load_Nm.to_numpy(), frequency) / phasor(
             t, window.torque_ref_Nm.to_numpy(), frequency
