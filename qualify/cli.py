@@ -283,6 +283,9 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("qualify: interrupted; finished runs are kept (use --resume)", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # the reader went away (qualify ... | head): stop quietly
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_PASS
 
 
 if __name__ == "__main__":
