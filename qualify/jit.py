@@ -11,8 +11,36 @@ from __future__ import annotations
 from collections.abc import Callable
 
 from numba import njit
+from numba.core import cgutils
+from numba.extending import intrinsic
 
 
-def jit(function: Callable) -> Callable:
-    """Compile ``function`` with numba, cached across processes."""
-    return njit(cache=True)(function)
+def jit(function: Callable | None = None, *, inline: bool = True) -> Callable:
+    """Compile ``function`` with numba, cached across processes.
+
+    Compiled callers inline it (numba IR inlining, so that reference counting
+    between caller and callee can be pruned) unless ``inline`` is False.
+    """
+
+    def compile_(f: Callable) -> Callable:
+        return njit(cache=True, inline="always" if inline else "never")(f)
+
+    return compile_ if function is None else compile_(function)
+
+
+@intrinsic
+def borrowed(typingctx, array):
+    """A view of ``array`` without reference counting; the caller must keep ``array`` alive.
+
+    numba counts references to an array atomically each time a compiled
+    function binds it, and in the time loop that cost a third of every step.
+    A borrowed view (no memory-info pointer) turns those into no-ops; views
+    sliced from it are borrowed too.
+    """
+
+    def codegen(context, builder, signature, args):
+        view = context.make_array(signature.args[0])(context, builder, value=args[0])
+        view.meminfo = cgutils.get_null_value(view.meminfo.type)
+        return view._getvalue()
+
+    return array(array), codegen

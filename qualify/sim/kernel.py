@@ -39,7 +39,7 @@ from qualify.control.interface import (
     N_MEASUREMENTS,
 )
 from qualify.control.servo import N_SERVO_STATES, ServoConstants, servo_step
-from qualify.jit import jit
+from qualify.jit import borrowed, jit
 from qualify.rig.loading_motor import amplifier_voltage, clamp
 from qualify.rig.plant import (
     ACTUATOR_COUPLED,
@@ -169,17 +169,75 @@ def run_kernel(
     ``prescribed`` holds (angle, speed) at every half substep in prescribed
     mode; ``torque_noise`` [Nm] is one sample per step or empty.
     """
+    n_diag = out.shape[0] - N_SIGNALS
+    workspace = np.zeros(n_diag + N_MEASUREMENTS + N_SERVO_STATES + 5 * N_STATES)
+    return _time_loop(
+        p,
+        s,
+        controller_kind,
+        controller_params,
+        controller_state,
+        mode,
+        dt,
+        n_sub,
+        servo_every,
+        theta_cmd,
+        reference_base,
+        reference_gain,
+        prescribed,
+        torque_noise,
+        x,
+        out,
+        workspace,
+    )
+
+
+@jit(inline=False)  # a real call: the caller owns every array while the loop borrows them
+def _time_loop(
+    p: PlantConstants,
+    s: ServoConstants,
+    controller_kind: int,
+    controller_params: np.ndarray,
+    controller_state: np.ndarray,
+    mode: int,
+    dt: float,
+    n_sub: int,
+    servo_every: int,
+    theta_cmd: np.ndarray,
+    reference_base: np.ndarray,
+    reference_gain: np.ndarray,
+    prescribed: np.ndarray,
+    torque_noise: np.ndarray,
+    x: np.ndarray,
+    out: np.ndarray,
+    workspace: np.ndarray,
+) -> tuple[int, int, int]:
+    """:func:`run_kernel`, with ``workspace`` for the loop's scratch vectors."""
+    # Borrowed views: numba's reference counting of arrays passed around the
+    # loop is atomic and cost a third of each step (docs/performance.md).
+    controller_params = borrowed(controller_params)
+    controller_state = borrowed(controller_state)
+    theta_cmd = borrowed(theta_cmd)
+    reference_base = borrowed(reference_base)
+    reference_gain = borrowed(reference_gain)
+    prescribed = borrowed(prescribed)
+    torque_noise = borrowed(torque_noise)
+    x = borrowed(x)
+    out = borrowed(out)
+    workspace = borrowed(workspace)
     n_steps = out.shape[1]
     n_diag = out.shape[0] - N_SIGNALS
-    diagnostics = np.zeros(n_diag)
+    diagnostics = workspace[:n_diag]
+    meas = workspace[n_diag : n_diag + N_MEASUREMENTS]
+    at = n_diag + N_MEASUREMENTS
+    servo_state = workspace[at : at + N_SERVO_STATES]
+    at += N_SERVO_STATES
+    k1 = workspace[at : at + N_STATES]
+    k2 = workspace[at + N_STATES : at + 2 * N_STATES]
+    k3 = workspace[at + 2 * N_STATES : at + 3 * N_STATES]
+    k4 = workspace[at + 3 * N_STATES : at + 4 * N_STATES]
+    xs = workspace[at + 4 * N_STATES : at + 5 * N_STATES]
     h = dt / n_sub
-    meas = np.zeros(N_MEASUREMENTS)
-    servo_state = np.zeros(N_SERVO_STATES)
-    k1 = np.empty(N_STATES)
-    k2 = np.empty(N_STATES)
-    k3 = np.empty(N_STATES)
-    k4 = np.empty(N_STATES)
-    xs = np.empty(N_STATES)
     two_pi = 2.0 * math.pi
     motor_quantum = two_pi / p.motor_counts if p.motor_counts > 0.0 else 0.0
     actuator_quantum = two_pi / p.actuator_counts if p.actuator_counts > 0.0 else 0.0
