@@ -13,7 +13,7 @@ import pytest
 from rerun.chunk import RrdReader
 
 from qualify.cli import main
-from qualify.sinks.recording import CHANNELS, DERIVED, minmax_indices
+from qualify.sinks.recording import logged_groups, mark_extremes
 
 CAMPAIGN = """\
 campaign: {name: logged}
@@ -39,7 +39,7 @@ def campaign_folder(tmp_path_factory) -> Path:
 
 
 def _series(path: Path, recording_id: str) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    """entity -> (time [ns], value) of every time series in one recording, sorted by time."""
+    """entity -> (time [ns], values: rows x series) of one recording, sorted by time."""
     reader = RrdReader(path)
     entry = next(e for e in reader.recordings() if e.recording_id == recording_id)
     parts: dict[str, list[tuple[np.ndarray, np.ndarray]]] = {}
@@ -48,7 +48,7 @@ def _series(path: Path, recording_id: str) -> dict[str, tuple[np.ndarray, np.nda
         if "Scalars:scalars" not in batch.schema.names:
             continue
         t = batch.column("time").to_numpy().astype("int64")
-        v = np.array([x[0] for x in batch.column("Scalars:scalars").to_pylist()])
+        v = np.array(batch.column("Scalars:scalars").to_pylist())
         parts.setdefault(chunk.entity_path, []).append((t, v))
     out = {}
     for entity, pieces in parts.items():
@@ -63,26 +63,32 @@ def test_every_logged_signal_round_trips_against_the_stored_signals(campaign_fol
     run = "afsmc"
     signals = pd.read_parquet(campaign_folder / "runs" / run / "signals.parquet")  # control rate
     logged = _series(campaign_folder / "runs" / run / "recording.rrd", run)
-    expected = {
-        entity: signals[column].to_numpy() * factor for entity, column, _, factor in CHANNELS
-    }
-    expected |= {entity: compute(signals) for entity, (_, compute) in DERIVED.items()}
-    for column in (c for c in signals.columns if c.startswith("ctrl_")):
-        expected[f"/controller/{column.removeprefix('ctrl_')}"] = signals[column].to_numpy()
-    for entity, full in expected.items():
-        t, v = logged[entity]
+    groups = logged_groups(list(signals.columns))
+    assert set(groups) <= set(logged)  # and the limit lines
+    checked = 0
+    for entity, series in groups.items():
+        t, rows = logged[entity]
         index = np.round(t / 1e5).astype(int)  # 10 kHz grid
-        assert np.array_equal(v, full[index]), entity  # bit-exact samples of the signal
-        assert full.max() in v and full.min() in v, f"{entity}: a peak was lost"
-        assert 0.9 * 1000 * 0.6 <= len(t) <= 1.1 * 1000 * 0.6 + 2  # about 1 kHz
-    assert len(expected) >= 20
+        assert rows.shape == (t.size, len(series)), entity
+        for column, (label, values, factor) in enumerate(series):
+            full = values(signals) * factor
+            assert np.array_equal(rows[:, column], full[index]), label  # bit-exact samples
+            assert full.max() in rows[:, column] and full.min() in rows[:, column], label
+            checked += 1
+        # about 1 kHz: the series' extremes mostly fall on the same samples
+        assert 0.9 * 1000 * 0.6 <= t.size <= 1.5 * 1000 * 0.6 + 2, entity
+    assert checked >= 20
 
 
-def test_minmax_decimation_keeps_extremes_in_time_order() -> None:
+def test_minmax_decimation_keeps_each_buckets_extremes() -> None:
     values = np.sin(np.linspace(0, 20, 1001)) + np.where(np.arange(1001) == 517, 5.0, 0.0)
-    keep = minmax_indices(values, 20)
-    assert np.all(np.diff(keep) > 0) and 517 in keep
-    assert keep.size <= 2 * (1001 // 20) + 2
+    logged = np.zeros(values.size, dtype=bool)
+    mark_extremes(values, 20, logged)
+    keep = np.flatnonzero(logged)
+    assert 517 in keep and keep.size <= 2 * (1001 // 20 + 1)
+    for start in range(0, values.size, 20):
+        bucket = values[start : start + 20]
+        assert start + np.argmin(bucket) in keep and start + np.argmax(bucket) in keep
 
 
 def test_recordings_carry_ids_properties_blueprint_and_markers(campaign_folder: Path) -> None:

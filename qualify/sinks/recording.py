@@ -2,19 +2,22 @@
 
 One recording per run (recording id = run id, application id per campaign):
 
-    /torque/{reference,load,measured,error}     [Nm]
-    /actuator/{command,position,error}          [deg]   /actuator/{speed,current,voltage}
-    /loading_motor/{angle,speed,current_q,current_d,voltage_q}
-    /friction/{torque,bristle}
-    /controller/output [V] and /controller/<internal> (the controller's diagnostics)
+    /torque             T_r, T_L, T_L measured [Nm]     /torque/error     T_L - T_r [Nm]
+    /actuator           theta_cmd, theta_a [deg]          /actuator/error   [deg]
+    /actuator/drive     omega_a [deg/s], i_a [A], v_a [V]
+    /loading_motor      theta_m [deg], omega_m [rad/s], i_q, i_d [A], v_q [V]
+    /friction           T_f [Nm], z [rad]
+    /controller         u [V] and the controller's diagnostics
     /limits/{torque,actuator}/<criterion>       the limit of absolute-unit criteria, +-
     /criteria                                   a text log entry at each criterion's worst time
     /meta/{run,specification}                   static documents
 
-Time is the "time" timeline in integer nanoseconds. Signals are logged at
-``rate_Hz`` with min/max decimation: each bucket of samples contributes its
-minimum and its maximum at their own times, so every peak survives and every
-logged point is an exact sample of the full-rate signal.
+Each entity holds one series per instance (named in its SeriesLines). Time is
+the "time" timeline in integer nanoseconds. Signals are logged at ``rate_Hz``
+with min/max decimation: each bucket of samples contributes, for every series
+of the entity, its minimum and its maximum at their own times (the entity's
+rows are the union of those times), so every peak survives and every logged
+point is an exact sample of the full-rate signal.
 """
 
 from __future__ import annotations
@@ -23,6 +26,7 @@ import json
 import os
 import subprocess
 import sys
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -32,36 +36,68 @@ import pandas as pd
 import rerun as rr
 import rerun.blueprint as rrb
 
+from qualify.jit import jit
 from qualify.units import DEG_PER_RAD
 
 RECORDING_FILE = "recording.rrd"
 
-# entity path, signal column, label, factor from SI to the unit shown
-CHANNELS: tuple[tuple[str, str, str, float], ...] = (
-    ("/torque/reference", "torque_ref_Nm", "T_r [Nm]", 1.0),
-    ("/torque/load", "torque_load_Nm", "T_L [Nm]", 1.0),
-    ("/torque/measured", "torque_meas_Nm", "T_L measured [Nm]", 1.0),
-    ("/actuator/command", "theta_cmd_rad", "theta_cmd [deg]", DEG_PER_RAD),
-    ("/actuator/position", "theta_a_rad", "theta_a [deg]", DEG_PER_RAD),
-    ("/actuator/speed", "omega_a_rad_s", "omega_a [deg/s]", DEG_PER_RAD),
-    ("/actuator/current", "i_a_A", "i_a [A]", 1.0),
-    ("/actuator/voltage", "v_a_V", "v_a [V]", 1.0),
-    ("/loading_motor/angle", "theta_m_rad", "theta_m [deg]", DEG_PER_RAD),
-    ("/loading_motor/speed", "omega_m_rad_s", "omega_m [rad/s]", 1.0),
-    ("/loading_motor/current_q", "i_q_A", "i_q [A]", 1.0),
-    ("/loading_motor/current_d", "i_d_A", "i_d [A]", 1.0),
-    ("/loading_motor/voltage_q", "v_q_V", "v_q [V]", 1.0),
-    ("/friction/torque", "friction_Nm", "T_f [Nm]", 1.0),
-    ("/friction/bristle", "bristle_z_rad", "z [rad]", 1.0),
-    ("/controller/output", "u_V", "u [V]", 1.0),
-)
-DERIVED = {
-    "/torque/error": ("T_L - T_r [Nm]", lambda s: (s.torque_load_Nm - s.torque_ref_Nm).to_numpy()),
-    "/actuator/error": (
-        "theta_a - theta_cmd [deg]",
-        lambda s: ((s.theta_a_rad - s.theta_cmd_rad) * DEG_PER_RAD).to_numpy(),
+# label (with unit), the full-rate values in SI, the factor to the unit shown (> 0)
+Series = tuple[str, Callable[[pd.DataFrame], np.ndarray], float]
+
+
+def _column(name: str) -> Callable[[pd.DataFrame], np.ndarray]:
+    return lambda signals: signals[name].to_numpy()
+
+
+def _difference(name: str, minus: str) -> Callable[[pd.DataFrame], np.ndarray]:
+    return lambda signals: signals[name].to_numpy() - signals[minus].to_numpy()
+
+
+# Series plotted together share an entity (one time column, one row per sample
+# for all of them): a row costs more than its values in Rerun, and a campaign's
+# recordings are most of its output. The controller's diagnostics join /controller.
+GROUPS: dict[str, tuple[Series, ...]] = {
+    "/torque": (
+        ("T_r [Nm]", _column("torque_ref_Nm"), 1.0),
+        ("T_L [Nm]", _column("torque_load_Nm"), 1.0),
+        ("T_L measured [Nm]", _column("torque_meas_Nm"), 1.0),
     ),
+    "/torque/error": (("T_L - T_r [Nm]", _difference("torque_load_Nm", "torque_ref_Nm"), 1.0),),
+    "/actuator": (
+        ("theta_cmd [deg]", _column("theta_cmd_rad"), DEG_PER_RAD),
+        ("theta_a [deg]", _column("theta_a_rad"), DEG_PER_RAD),
+    ),
+    "/actuator/error": (
+        ("theta_a - theta_cmd [deg]", _difference("theta_a_rad", "theta_cmd_rad"), DEG_PER_RAD),
+    ),
+    "/actuator/drive": (
+        ("omega_a [deg/s]", _column("omega_a_rad_s"), DEG_PER_RAD),
+        ("i_a [A]", _column("i_a_A"), 1.0),
+        ("v_a [V]", _column("v_a_V"), 1.0),
+    ),
+    "/loading_motor": (
+        ("theta_m [deg]", _column("theta_m_rad"), DEG_PER_RAD),
+        ("omega_m [rad/s]", _column("omega_m_rad_s"), 1.0),
+        ("i_q [A]", _column("i_q_A"), 1.0),
+        ("i_d [A]", _column("i_d_A"), 1.0),
+        ("v_q [V]", _column("v_q_V"), 1.0),
+    ),
+    "/friction": (
+        ("T_f [Nm]", _column("friction_Nm"), 1.0),
+        ("z [rad]", _column("bristle_z_rad"), 1.0),
+    ),
+    "/controller": (("u [V]", _column("u_V"), 1.0),),
 }
+
+
+def logged_groups(columns: list[str]) -> dict[str, tuple[Series, ...]]:
+    """The entities of a recording and their series, given the signal table's columns."""
+    diagnostics = tuple(
+        (c.removeprefix("ctrl_"), _column(c), 1.0) for c in columns if c.startswith("ctrl_")
+    )
+    return {**GROUPS, "/controller": GROUPS["/controller"] + diagnostics}
+
+
 LIMIT_LINES = {  # metric -> (entity group, factor from the metric's unit to the unit shown)
     "torque_max_Nm": ("torque", 1.0),
     "surplus_peak_Nm": ("torque", 1.0),
@@ -82,27 +118,29 @@ def logging_disabled_by_environment() -> bool:
     return os.environ.get("RERUN", "").strip().lower() in {"off", "0", "false", "no"}
 
 
-def minmax_indices(values: np.ndarray, bucket: int) -> np.ndarray:
-    """Indices of each bucket's minimum and maximum, in time order (all indices if bucket <= 2)."""
+@jit
+def mark_extremes(values: np.ndarray, bucket: int, logged: np.ndarray) -> None:
+    """Set ``logged`` at each bucket's minimum and maximum (everywhere if bucket <= 2)."""
     n = values.size
-    if bucket <= 2 or n <= bucket:
-        return np.arange(n)
-    whole = n // bucket * bucket
-    blocks = values[:whole].reshape(-1, bucket)
-    offsets = np.arange(0, whole, bucket)
-    lo = offsets + np.argmin(blocks, axis=1)
-    hi = offsets + np.argmax(blocks, axis=1)
-    if whole < n:  # the last, partial bucket
-        tail = values[whole:]
-        lo = np.append(lo, whole + np.argmin(tail))
-        hi = np.append(hi, whole + np.argmax(tail))
-    # buckets are in order: each contributes its earlier extreme, then its later one
-    pairs = np.empty((lo.size, 2), dtype=np.int64)
-    pairs[:, 0] = np.minimum(lo, hi)
-    pairs[:, 1] = np.maximum(lo, hi)
-    keep = np.ones((lo.size, 2), dtype=bool)
-    keep[:, 1] = pairs[:, 1] != pairs[:, 0]  # a flat bucket: one point
-    return pairs[keep]
+    if bucket <= 2:
+        logged[:] = True
+        return
+    for start in range(0, n, bucket):
+        lowest = highest = start
+        for i in range(start + 1, min(start + bucket, n)):
+            if values[i] < values[lowest]:
+                lowest = i
+            if values[i] > values[highest]:
+                highest = i
+        logged[lowest] = True
+        logged[highest] = True
+
+
+def minmax_indices(values: np.ndarray, bucket: int) -> np.ndarray:
+    """Indices of each bucket's minimum and maximum, in time order (all if bucket <= 2)."""
+    logged = np.zeros(values.size, dtype=bool)
+    mark_extremes(values, bucket, logged)
+    return np.flatnonzero(logged)
 
 
 def blueprint() -> rrb.Blueprint:
@@ -113,7 +151,7 @@ def blueprint() -> rrb.Blueprint:
                 rrb.TimeSeriesView(
                     name="Torque tracking",
                     origin="/torque",
-                    contents=["/torque/reference", "/torque/load", "/torque/measured"],
+                    contents=["/torque"],
                 ),
                 rrb.TimeSeriesView(
                     name="Torque error and limits",
@@ -123,7 +161,7 @@ def blueprint() -> rrb.Blueprint:
                 rrb.TimeSeriesView(
                     name="Position tracking",
                     origin="/actuator",
-                    contents=["/actuator/command", "/actuator/position"],
+                    contents=["/actuator"],
                 ),
                 rrb.TimeSeriesView(
                     name="Position error and limits",
@@ -133,6 +171,7 @@ def blueprint() -> rrb.Blueprint:
             ),
             rrb.Vertical(
                 rrb.TimeSeriesView(name="Controller", origin="/controller"),
+                rrb.TimeSeriesView(name="Actuator drive", origin="/actuator/drive"),
                 rrb.TimeSeriesView(name="Loading motor", origin="/loading_motor"),
                 rrb.TimeSeriesView(name="Friction", origin="/friction"),
                 rrb.TextLogView(name="Criteria (worst points)", origin="/criteria"),
@@ -147,17 +186,25 @@ def blueprint() -> rrb.Blueprint:
 def _send(
     rec: rr.RecordingStream,
     entity: str,
-    label: str,
+    series: tuple[Series, ...],
+    signals: pd.DataFrame,
     t_ns: np.ndarray,
-    values: np.ndarray,
     bucket: int,
 ) -> None:
-    keep = minmax_indices(values, bucket)
-    rec.log(entity, rr.SeriesLines(names=label), static=True)
+    """Log an entity's series at the union of their buckets' extremes."""
+    columns = [values(signals) for _, values, _ in series]
+    logged = np.zeros(t_ns.size, dtype=bool)
+    for values in columns:  # a positive factor keeps the extremes where they are
+        mark_extremes(values, bucket, logged)
+    keep = np.flatnonzero(logged)
+    shown = np.column_stack(
+        [v[keep] * factor for v, (_, _, factor) in zip(columns, series, strict=True)]
+    )
+    rec.log(entity, rr.SeriesLines(names=[label for label, _, _ in series]), static=True)
     rec.send_columns(
         entity,
         indexes=[rr.TimeColumn("time", duration=t_ns[keep].astype("timedelta64[ns]"))],
-        columns=rr.Scalars.columns(scalars=values[keep]),
+        columns=rr.Scalars.columns(scalars=shown),
     )
 
 
@@ -233,13 +280,8 @@ def write_run_recording(
         if signals is not None:
             t_ns = np.round(signals.time_s.to_numpy() * 1e9).astype(np.int64)
             bucket = max(1, round(2 * control_rate_Hz / options.rate_Hz))
-            for entity, column, label, factor in CHANNELS:
-                _send(rec, entity, label, t_ns, signals[column].to_numpy() * factor, bucket)
-            for entity, (label, compute) in DERIVED.items():
-                _send(rec, entity, label, t_ns, compute(signals), bucket)
-            for column in (c for c in signals.columns if c.startswith("ctrl_")):
-                name = column.removeprefix("ctrl_")
-                _send(rec, f"/controller/{name}", name, t_ns, signals[column].to_numpy(), bucket)
+            for entity, series in logged_groups(list(signals.columns)).items():
+                _send(rec, entity, series, signals, t_ns, bucket)
             _log_limits(rec, spec, signals)
         for c in record.get("criteria", []):
             if c.get("time_s") is None:
