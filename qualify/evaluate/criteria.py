@@ -295,12 +295,11 @@ class CriterionResult:
 
 
 def window(signals: pd.DataFrame, start_s: float, end_s: float | None) -> pd.DataFrame:
-    """Rows with start_s <= t (< end_s)."""
-    t = signals.time_s
-    mask = t >= start_s - 1e-12
-    if end_s is not None:
-        mask &= t < end_s - 1e-12
-    selected = signals[mask]
+    """Rows with start_s <= t (< end_s): a view, as time increases along the table."""
+    t = signals.time_s.to_numpy()
+    first = int(np.searchsorted(t, start_s - 1e-12, side="left"))
+    last = t.size if end_s is None else int(np.searchsorted(t, end_s - 1e-12, side="left"))
+    selected = signals.iloc[first:last]
     if len(selected) < 2:
         raise EvaluationError(f"the window [{start_s}, {end_s}) s holds fewer than 2 samples")
     return selected

@@ -81,19 +81,21 @@ def load_reference(
     ``command`` is the profile's command on t, if the caller has it already.
     """
     delta, rate, accel = command if command is not None else profile.command(t)
-    if _constant_conditions(profile):  # one evaluation, exactly zero time derivatives
-        now = profile.conditions(t[:1])
-        shifted = [_broadcast(now, t.size)] * 3
-    else:
-        shifted = [profile.conditions(t - dt), profile.conditions(t), profile.conditions(t + dt)]
     linear = not isinstance(load, HingeMomentLoad) or isinstance(
         load.coefficients, LinearHingeCoefficients
     )
+    constant = _constant_conditions(profile)
+    if constant:  # one evaluation, exactly zero time derivatives
+        now = profile.conditions(t[:1])
+        shifted = [now] * 3 if linear else [_broadcast(now, t.size)] * 3
+    else:
+        shifted = [profile.conditions(t - dt), profile.conditions(t), profile.conditions(t + dt)]
     if linear:
         (A0, G0), (A1, G1), (A2, G2) = (load.linear_terms(c) for c in shifted)
-        A, G = _derivatives(A0, A1, A2, dt), _derivatives(G0, G1, G2, dt)
+        A, G = _derivatives(A0, A1, A2, dt), _derivatives(G0, G1, G2, dt)  # one row if constant
         if load.angle_source == "measured":
-            return LoadReference(base=A, gain=G)
+            rows = t.size if constant else 1
+            return LoadReference(base=np.repeat(A, rows, axis=0), gain=np.repeat(G, rows, axis=0))
         base = np.column_stack(
             [
                 A[:, 0] + G[:, 0] * delta,

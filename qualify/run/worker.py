@@ -15,6 +15,8 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
+import pyarrow as pa
+import pyarrow.parquet as pq
 
 from qualify.campaign.schema import ADAPTERS, SineTorqueReference
 from qualify.control import OpenLoop
@@ -89,13 +91,13 @@ def build(data: dict[str, Any]) -> tuple[Rig, Any, Scenario, SimOptions, RunCont
     return rig, controller, scenario, options, context
 
 
-def _write_parquet(path: Path, frame: pd.DataFrame) -> None:
-    """zstd-compressed Parquet without dictionary encoding (it only slows float columns)."""
+def _write_parquet(path: Path, frame: pd.DataFrame, every: int = 1) -> None:
+    """Every ``every``-th row as zstd Parquet, without dictionary encoding (it only slows
+    float columns); the Arrow table is built from the columns directly, not through pandas."""
+    table = pa.table({name: frame[name].to_numpy()[::every] for name in frame.columns})
     atomic_write(
         path,
-        lambda handle: frame.to_parquet(
-            handle, engine="pyarrow", index=False, compression="zstd", use_dictionary=False
-        ),
+        lambda handle: pq.write_table(table, handle, compression="zstd", use_dictionary=False),
     )
 
 
@@ -160,7 +162,7 @@ def execute_run(
             _write_parquet(directory / BASELINE_FILE, baseline[columns])
         rate = data["simulation"]["control_rate_Hz"]
         every = round(rate / (data["simulation"].get("storage_rate_Hz") or rate))
-        _write_parquet(directory / SIGNALS_FILE, signals.iloc[::every].reset_index(drop=True))
+        _write_parquet(directory / SIGNALS_FILE, signals, every)
         timing["store_s"] = time.perf_counter() - stored
         record.update(
             verdict=worst_verdict([c["verdict"] for c in criteria]),

@@ -13,6 +13,7 @@ styles, scripts and SVG plots are inline.
 from __future__ import annotations
 
 import datetime as dt
+import functools
 import math
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
@@ -41,6 +42,7 @@ _VERDICT_WORDS = {
 }
 
 
+@functools.cache  # one per process: compiling the templates is most of a small page's time
 def _environment() -> jinja2.Environment:
     return jinja2.Environment(
         loader=jinja2.FileSystemLoader(TEMPLATES),
@@ -98,6 +100,9 @@ def _limit_band(criteria: list[dict], metrics: tuple[str, ...], end: float, scal
             limit = c["limit"] * scale
             bands.append(Band(start, stop, -limit, limit, f"{c['id']}: +-{c['limit']:g}"))
     return bands
+
+
+CHART_COLUMNS = ("time_s", "torque_ref_Nm", "torque_load_Nm", "theta_cmd_rad", "theta_a_rad", "u_V")
 
 
 def run_charts(signals: pd.DataFrame, record: dict[str, Any], spec: dict[str, Any]) -> list[str]:
@@ -164,7 +169,8 @@ def render_run_page(folder: Path, campaign: str, record: dict[str, Any]) -> None
     spec = read_json(run_dir / "spec.json") if (run_dir / "spec.json").is_file() else {}
     charts: list[str] = []
     if (run_dir / SIGNALS_FILE).is_file():
-        charts = run_charts(pd.read_parquet(run_dir / SIGNALS_FILE), record, spec)
+        signals = pd.read_parquet(run_dir / SIGNALS_FILE, columns=list(CHART_COLUMNS))
+        charts = run_charts(signals, record, spec)
     criteria = [
         {
             **c,
