@@ -102,25 +102,24 @@ def _memberships(
     mu: np.ndarray,
     at: int,
 ) -> None:
-    """Normalised Gaussian memberships of x into mu[at : at + sets], with two exponentials.
+    """Normalised Gaussian memberships of x into mu[at : at + sets], with one exponential.
 
-    From the nearest centre j* outwards, with d = (x - c_j*) / sigma,
+    Relative to the nearest centre j* (its membership taken as 1: the
+    normalisation divides it out), with d = (x - c_j*) / sigma,
     r = spacing / sigma and decay = exp(-r^2):
     mu_{j+1} / mu_j = exp(d r - r^2 / 2) decay^(j - j*) and
     mu_{j-1} / mu_j = exp(-d r - r^2 / 2) decay^(j* - j); the second start factor is
-    decay over the first.
+    decay over the first. Far outside the range the nearest set takes it all.
     """
     nearest = math.floor((x - c0) / spacing + 0.5)
     nearest = min(max(nearest, 0), sets - 1)
     d = (x - (c0 + nearest * spacing)) / sigma
     r = spacing / sigma
-    peak = 0.5 * d * d
-    centre = math.exp(-peak) if peak < 700.0 else 0.0
-    mu[at + nearest] = centre
-    total = centre
+    mu[at + nearest] = 1.0
+    total = 1.0
     up = math.exp(min(d * r - 0.5 * r * r, 700.0))
     factor = up
-    value = centre
+    value = 1.0
     for j in range(nearest + 1, sets):
         value *= factor
         factor *= decay
@@ -128,25 +127,20 @@ def _memberships(
         mu[at + j] = value
         total += value
     factor = decay / up
-    value = centre
+    value = 1.0
     for j in range(nearest - 1, -1, -1):
         value *= factor
         factor *= decay
         value = value if value > 1e-300 else 0.0
         mu[at + j] = value
         total += value
-    if total > 0.0:
-        inverse = 1.0 / total
-        for j in range(sets):
-            mu[at + j] *= inverse
-    else:  # so far outside that even the nearest set underflows: it takes it all
-        for j in range(sets):
-            mu[at + j] = 0.0
-        mu[at + nearest] = 1.0
+    inverse = 1.0 / total
+    for j in range(sets):
+        mu[at + j] *= inverse
 
 
 @jit
-def fuzzy_basis(
+def fuzzy_memberships(
     layout: np.ndarray,
     layout_at: int,
     measurement: np.ndarray,
@@ -154,12 +148,12 @@ def fuzzy_basis(
     sliding: float,
     scratch: np.ndarray,
     memberships_at: int,
-    xi_at: int,
-) -> None:
-    """Write the normalised basis (one entry per rule) into scratch[xi_at:].
+) -> tuple[int, int, int]:
+    """Normalised memberships of each input into scratch[memberships_at:] (MAX_SETS an input).
 
-    ``layout[layout_at:]`` describes the inputs (:meth:`FuzzySystem.layout`);
-    ``scratch[memberships_at:]`` holds MAX_INPUTS x MAX_SETS memberships.
+    ``layout[layout_at:]`` describes the inputs (:meth:`FuzzySystem.layout`).
+    Returns the set counts (n1, n2, n3), 1 for an absent input (whose one
+    membership is 1).
     """
     n_inputs = int(layout[layout_at])
     for i in range(MAX_INPUTS):
@@ -183,10 +177,32 @@ def fuzzy_basis(
             layout[base + 5],
         )
         _memberships(x, c0, spacing, sets, sigma, decay, scratch, at)
-    # rules are ordered with the first input varying fastest
-    n1 = int(layout[layout_at + 1 + 3])
-    n2 = int(layout[layout_at + 1 + FIELDS_PER_INPUT + 3]) if n_inputs > 1 else 1
-    n3 = int(layout[layout_at + 1 + 2 * FIELDS_PER_INPUT + 3]) if n_inputs > 2 else 1
+    sets_at = layout_at + 1 + 3
+    n1 = int(layout[sets_at])
+    n2 = int(layout[sets_at + FIELDS_PER_INPUT]) if n_inputs > 1 else 1
+    n3 = int(layout[sets_at + 2 * FIELDS_PER_INPUT]) if n_inputs > 2 else 1
+    return n1, n2, n3
+
+
+@jit
+def fuzzy_basis(
+    layout: np.ndarray,
+    layout_at: int,
+    measurement: np.ndarray,
+    torque_error: float,
+    sliding: float,
+    scratch: np.ndarray,
+    memberships_at: int,
+    xi_at: int,
+) -> None:
+    """Write the normalised basis (one entry per rule) into scratch[xi_at:].
+
+    Rules are ordered with the first input varying fastest; the memberships
+    go to scratch[memberships_at:] (:func:`fuzzy_memberships`).
+    """
+    n1, n2, n3 = fuzzy_memberships(
+        layout, layout_at, measurement, torque_error, sliding, scratch, memberships_at
+    )
     first, second, third = memberships_at, memberships_at + MAX_SETS, memberships_at + 2 * MAX_SETS
     r = xi_at
     for j3 in range(n3):
