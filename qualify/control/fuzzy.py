@@ -39,7 +39,8 @@ INPUT_CODES = {
 }
 MAX_INPUTS = 3
 MAX_SETS = 15
-FIELDS_PER_INPUT = 6  # code, first centre, spacing, number of sets, width, exp(-(spacing/width)^2)
+# code, first centre, spacing, number of sets, 1 / spacing, 1 / width, spacing / width, decay
+FIELDS_PER_INPUT = 8
 
 
 class FuzzyInput(StrictModel):
@@ -80,14 +81,24 @@ class FuzzySystem(StrictModel):
         return math.prod(i.sets for i in self.inputs)
 
     def layout(self) -> np.ndarray:
-        """Flat description the compiled code reads: n, then per input
-        (code, c0, spacing, sets, sigma, exp(-(spacing / sigma)^2))."""
+        """Flat description the compiled code reads: n, then per input (code, c0,
+        spacing, sets, 1 / spacing, 1 / sigma, r = spacing / sigma, exp(-r^2))."""
         out = [float(len(self.inputs))]
         for i in self.inputs:
             spacing = (i.maximum - i.minimum) / (i.sets - 1)
             sigma = i.width_factor * spacing
-            decay = math.exp(-((spacing / sigma) ** 2))
-            out += [float(INPUT_CODES[i.signal]), i.minimum, spacing, float(i.sets), sigma, decay]
+            r = spacing / sigma
+            code = float(INPUT_CODES[i.signal])
+            out += [
+                code,
+                i.minimum,
+                spacing,
+                float(i.sets),
+                1 / spacing,
+                1 / sigma,
+                r,
+                math.exp(-r * r),
+            ]
         return np.array(out)
 
 
@@ -97,7 +108,9 @@ def _memberships(
     c0: float,
     spacing: float,
     sets: int,
-    sigma: float,
+    inverse_spacing: float,
+    inverse_sigma: float,
+    r: float,
     decay: float,
     mu: np.ndarray,
     at: int,
@@ -111,10 +124,9 @@ def _memberships(
     mu_{j-1} / mu_j = exp(-d r - r^2 / 2) decay^(j* - j); the second start factor is
     decay over the first. Far outside the range the nearest set takes it all.
     """
-    nearest = math.floor((x - c0) / spacing + 0.5)
+    nearest = math.floor((x - c0) * inverse_spacing + 0.5)
     nearest = min(max(nearest, 0), sets - 1)
-    d = (x - (c0 + nearest * spacing)) / sigma
-    r = spacing / sigma
+    d = (x - (c0 + nearest * spacing)) * inverse_sigma
     mu[at + nearest] = 1.0
     total = 1.0
     up = math.exp(min(d * r - 0.5 * r * r, 700.0))
@@ -170,13 +182,10 @@ def fuzzy_memberships(
         else:
             x = measurement[code]
         sets = int(layout[base + 3])
-        c0, spacing, sigma, decay = (
-            layout[base + 1],
-            layout[base + 2],
-            layout[base + 4],
-            layout[base + 5],
-        )
-        _memberships(x, c0, spacing, sets, sigma, decay, scratch, at)
+        c0, spacing = layout[base + 1], layout[base + 2]
+        inverse_spacing, inverse_sigma = layout[base + 4], layout[base + 5]
+        r, decay = layout[base + 6], layout[base + 7]
+        _memberships(x, c0, spacing, sets, inverse_spacing, inverse_sigma, r, decay, scratch, at)
     sets_at = layout_at + 1 + 3
     n1 = int(layout[sets_at])
     n2 = int(layout[sets_at + FIELDS_PER_INPUT]) if n_inputs > 1 else 1

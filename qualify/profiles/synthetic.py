@@ -16,6 +16,7 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from qualify.fields import Finite, NonNegative, Positive, StrictModel
+from qualify.jit import jit
 from qualify.profiles.base import Command, FlightConditions
 from qualify.units import RAD_PER_DEG
 
@@ -251,18 +252,37 @@ class ManoeuvreProfile(_Synthetic):
         """Angle, rate, acceleration (SI); held at the last waypoint after it."""
         times = np.array([w.time_s for w in self.waypoints])
         angles = np.array([w.angle_deg for w in self.waypoints]) * RAD_PER_DEG * self.scale
-        i = np.clip(np.searchsorted(times, t, side="right") - 1, 0, len(times) - 2)
-        span = times[i + 1] - times[i]
-        x = np.clip((t - times[i]) / span, 0.0, 1.0)
-        rise = angles[i + 1] - angles[i]
-        shape = x**3 * (10 - 15 * x + 6 * x * x)
-        dshape = 30 * x * x * (1 - x) ** 2
-        ddshape = 60 * x * (1 - x) * (1 - 2 * x)
-        inside = (t >= times[0]) & (t <= times[-1])
-        angle = angles[i] + rise * shape
-        rate = np.where(inside, rise * dshape / span, 0.0)
-        accel = np.where(inside, rise * ddshape / span**2, 0.0)
+        t = np.asarray(t, dtype=float)
+        segment = np.clip(np.searchsorted(times, t, side="right") - 1, 0, len(times) - 2)
+        angle, rate, accel = np.empty_like(t), np.empty_like(t), np.empty_like(t)
+        _smooth_moves(
+            times, angles, t.ravel(), segment.ravel(), angle.ravel(), rate.ravel(), accel.ravel()
+        )
         return angle, rate, accel
+
+
+@jit
+def _smooth_moves(
+    times: np.ndarray,
+    angles: np.ndarray,
+    t: np.ndarray,
+    segment: np.ndarray,
+    angle: np.ndarray,
+    rate: np.ndarray,
+    accel: np.ndarray,
+) -> None:
+    """Quintic smoothstep between waypoints: x^3 (10 - 15 x + 6 x^2) of the segment's rise."""
+    for n in range(t.size):
+        i = segment[n]
+        span = times[i + 1] - times[i]
+        x = min(max((t[n] - times[i]) / span, 0.0), 1.0)
+        rise = angles[i + 1] - angles[i]
+        inside = times[0] <= t[n] <= times[-1]
+        angle[n] = angles[i] + rise * (x * x * x * (10.0 - 15.0 * x + 6.0 * x * x))
+        rate[n] = rise * (30.0 * x * x * (1.0 - x) * (1.0 - x)) / span if inside else 0.0
+        accel[n] = (
+            rise * (60.0 * x * (1.0 - x) * (1.0 - 2.0 * x)) / (span * span) if inside else 0.0
+        )
 
 
 class FunctionProfile:

@@ -153,7 +153,8 @@ def run_kernel(
     theta_cmd: np.ndarray,
     reference_base: np.ndarray,
     reference_gain: np.ndarray,
-    prescribed: np.ndarray,
+    prescribed_angle: np.ndarray,
+    prescribed_speed: np.ndarray,
     torque_noise: np.ndarray,
     x: np.ndarray,
     out: np.ndarray,
@@ -166,8 +167,9 @@ def run_kernel(
     ``x`` holds the initial state and is advanced in place. ``theta_cmd`` [rad]
     and the torque-reference tables (``reference_gain`` empty for a reference
     that does not use the measured angle) are on the control grid;
-    ``prescribed`` holds (angle, speed) at every half substep in prescribed
-    mode; ``torque_noise`` [Nm] is one sample per step or empty.
+    ``prescribed_angle`` and ``prescribed_speed`` hold the actuator's motion
+    at every half substep in prescribed mode (empty otherwise);
+    ``torque_noise`` [Nm] is one sample per step or empty.
     """
     n_diag = out.shape[0] - N_SIGNALS
     workspace = np.zeros(n_diag + N_MEASUREMENTS + N_SERVO_STATES + 5 * N_STATES)
@@ -184,7 +186,8 @@ def run_kernel(
         theta_cmd,
         reference_base,
         reference_gain,
-        prescribed,
+        prescribed_angle,
+        prescribed_speed,
         torque_noise,
         x,
         out,
@@ -206,7 +209,8 @@ def _time_loop(
     theta_cmd: np.ndarray,
     reference_base: np.ndarray,
     reference_gain: np.ndarray,
-    prescribed: np.ndarray,
+    prescribed_angle: np.ndarray,
+    prescribed_speed: np.ndarray,
     torque_noise: np.ndarray,
     x: np.ndarray,
     out: np.ndarray,
@@ -220,7 +224,8 @@ def _time_loop(
     theta_cmd = borrowed(theta_cmd)
     reference_base = borrowed(reference_base)
     reference_gain = borrowed(reference_gain)
-    prescribed = borrowed(prescribed)
+    prescribed_angle = borrowed(prescribed_angle)
+    prescribed_speed = borrowed(prescribed_speed)
     torque_noise = borrowed(torque_noise)
     x = borrowed(x)
     out = borrowed(out)
@@ -256,8 +261,8 @@ def _time_loop(
             w_a = x[X_WA]
             th_cmd = theta_cmd[k]
         elif mode == ACTUATOR_PRESCRIBED:
-            th_a = prescribed[2 * k * n_sub, 0]
-            w_a = prescribed[2 * k * n_sub, 1]
+            th_a = prescribed_angle[2 * k * n_sub]
+            w_a = prescribed_speed[2 * k * n_sub]
             th_cmd = th_a
         else:
             th_a = 0.0
@@ -329,12 +334,9 @@ def _time_loop(
         for j in range(n_sub):
             if mode == ACTUATOR_PRESCRIBED:
                 base = 2 * (k * n_sub + j)
-                th0 = prescribed[base, 0]
-                w0 = prescribed[base, 1]
-                th1 = prescribed[base + 1, 0]
-                w1 = prescribed[base + 1, 1]
-                th2 = prescribed[base + 2, 0]
-                w2 = prescribed[base + 2, 1]
+                th0, w0 = prescribed_angle[base], prescribed_speed[base]
+                th1, w1 = prescribed_angle[base + 1], prescribed_speed[base + 1]
+                th2, w2 = prescribed_angle[base + 2], prescribed_speed[base + 2]
             _rk4_substep(x, h, q_input, v_a, mode, th0, w0, th1, w1, th2, w2, p, k1, k2, k3, k4, xs)
 
         # 6. health check

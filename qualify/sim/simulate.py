@@ -221,7 +221,7 @@ def simulate(
 
     # the drive's voltage limit bounds the loading motor's speed; an imposed motion may exceed it
     max_speed = p.V_max / p.k_b
-    prescribed = np.zeros((0, 2))
+    prescribed_angle = prescribed_speed = np.zeros(0)
     if mode == ACTUATOR_PRESCRIBED:
         coarse_speed = _sampled("profile rate", command[1], n_steps)
         max_speed += float(np.max(np.abs(coarse_speed)))
@@ -233,12 +233,8 @@ def simulate(
     if mode == ACTUATOR_PRESCRIBED:
         stage_t = np.arange(2 * n_steps * n_sub + 1) * (dt / (2 * n_sub))
         angle, speed, _ = profile.command(stage_t)
-        prescribed = np.column_stack(
-            [
-                _sampled("profile command", angle, stage_t.size),
-                _sampled("profile rate", speed, stage_t.size),
-            ]
-        )
+        prescribed_angle = _sampled("profile command", angle, stage_t.size)
+        prescribed_speed = _sampled("profile rate", speed, stage_t.size)
 
     noise_std = rig.sensors.torque_noise_std_Nm
     torque_noise = np.zeros(0)
@@ -246,7 +242,7 @@ def simulate(
         torque_noise = noise_std * np.random.default_rng(options.seed).standard_normal(n_steps)
 
     x = np.zeros(N_STATES)
-    th_a_start = prescribed[0, 0] if mode == ACTUATOR_PRESCRIBED else 0.0
+    th_a_start = prescribed_angle[0] if mode == ACTUATOR_PRESCRIBED else 0.0
     x[X_THM] = th_a_start  # the rig starts at rest with the shaft untwisted
     stored_start = stored_energy(x, mode, th_a_start, p)
     # every element is written by the kernel before it is read (a diverged run raises instead)
@@ -264,7 +260,8 @@ def simulate(
         theta_cmd,
         reference.base,
         reference.gain,
-        prescribed,
+        prescribed_angle,
+        prescribed_speed,
         torque_noise,
         x,
         out,
@@ -274,7 +271,7 @@ def simulate(
 
     columns = [*SIGNAL_NAMES, *(f"ctrl_{name}" for name in controller.diagnostics)]
     signals = pd.DataFrame(out.T, columns=columns, copy=False)  # a view: no copy of the table
-    th_a_end = prescribed[-1, 0] if mode == ACTUATOR_PRESCRIBED else 0.0
+    th_a_end = prescribed_angle[-1] if mode == ACTUATOR_PRESCRIBED else 0.0
     energy = EnergyBalance(
         electrical_in_J=float(x[X_E_IN]),
         resistive_J=float(x[X_E_RES]),
