@@ -19,7 +19,7 @@ from benchmarks.peers import model
 def pure_python(duration_s: float) -> dict[str, np.ndarray]:
     """Fixed-step RK4 in plain Python."""
     stage_t = np.arange(2 * round(duration_s / model.DT) + 1) * (model.DT / 2)
-    angles = model.PROFILE.command(stage_t)[0].tolist()
+    angles = [model.command(t)[0] for t in stage_t.tolist()]
 
     def advance(x, v_q, t0, t1):
         j = round(2 * t0 / model.DT)

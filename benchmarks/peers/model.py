@@ -7,12 +7,13 @@ default gains, so that its torque-tracking metrics can be compared with ours.
 
 from __future__ import annotations
 
+import bisect
 import math
 
 import numpy as np
 
 from qualify.control import AdaptiveFuzzySlidingMode
-from qualify.profiles import ManoeuvreProfile
+from qualify.profiles.synthetic import DEFAULT_MANOEUVRE
 
 # seed rig (docs/model.md)
 R, L, KT, KB, J, B, KU = 7.5, 1e-3, 5.7325, 5.7325, 0.04, 0.244, 10.0
@@ -23,14 +24,31 @@ KP_D, KI_D = L * W_D, R * W_D
 GRADIENT = 10.0 * 180.0 / math.pi  # 10 Nm/deg, opposing
 DT = 1e-4
 ACCEL_TAU = 5e-4
-PROFILE = ManoeuvreProfile()
 CONTROLLER = AdaptiveFuzzySlidingMode()
+WAYPOINT_TIMES = [t for t, _ in DEFAULT_MANOEUVRE]  # the manoeuvre's waypoints [s], [rad]
+WAYPOINT_ANGLES = [math.radians(a) for _, a in DEFAULT_MANOEUVRE]
+
+
+def command(t: float) -> tuple[float, float, float]:
+    """The manoeuvre (docs/profiles_and_loads.md): a quintic smoothstep between waypoints;
+    angle [rad], rate, acceleration at t."""
+    times, angles = WAYPOINT_TIMES, WAYPOINT_ANGLES
+    i = min(max(bisect.bisect_right(times, t) - 1, 0), len(times) - 2)
+    span = times[i + 1] - times[i]
+    x = min(max((t - times[i]) / span, 0.0), 1.0)
+    rise = angles[i + 1] - angles[i]
+    angle = angles[i] + rise * x**3 * (10 - 15 * x + 6 * x * x)
+    if not times[0] <= t <= times[-1]:
+        return angle, 0.0, 0.0
+    rate = rise * 30 * x * x * (1 - x) ** 2 / span
+    accel = rise * 60 * x * (1 - x) * (1 - 2 * x) / span**2
+    return angle, rate, accel
 
 
 def motion(t: float) -> tuple[float, float]:
     """The prescribed actuator angle and rate at t."""
-    angle, rate, _ = PROFILE.command(np.array([t]))
-    return float(angle[0]), float(rate[0])
+    angle, rate, _ = command(t)
+    return angle, rate
 
 
 def clamp(x: float, limit: float) -> float:
@@ -130,8 +148,8 @@ def amplifier(u: float, w_m: float) -> float:
 
 def reference(t: float) -> tuple[float, float, float]:
     """T_r = -C theta_cmd and its derivatives (the prescribed actuator follows the command)."""
-    angle, rate, accel = PROFILE.command(np.array([t]))
-    return -GRADIENT * float(angle[0]), -GRADIENT * float(rate[0]), -GRADIENT * float(accel[0])
+    angle, rate, accel = command(t)
+    return -GRADIENT * angle, -GRADIENT * rate, -GRADIENT * accel
 
 
 def run(advance, duration_s: float = 10.0) -> dict[str, np.ndarray]:
