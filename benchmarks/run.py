@@ -19,11 +19,12 @@ Writes ``bench/results.json`` and prints a table. Measured now:
   over 1 s extrapolated to 10 s); ``speedup_vs_solve_ivp_rk45``. The peers
   must agree with qualify within 1 % on torque tracking or the bench fails.
 - ``batch_rtf_per_core``: 100 Monte Carlo runs of the case study, simulation
-  only, on 1 and on 2 worker processes; real-time factor per core, peak
-  memory per worker; ``length_scaling``: one run of 1, 10 and 100 s.
+  only, on 1 and on 2 worker processes; real-time factor per core;
+  ``worker_memory``: peak memory of a fresh worker after 5 and 20 runs;
+  ``length_scaling``: one run of 1, 10 and 100 s.
 - ``campaign_1000_runs_wall_s``: a 1000-run Monte Carlo of the 10 s case study on
   2 workers, Rerun at 1 kHz, signals stored at 1 kHz, results, JUnit and the
-  full HTML report, end to end, with the time split (about 11 GB of output).
+  full HTML report, end to end, with the time split (about 6 GB of output).
 - ``campaign_100``: a 100-run Monte Carlo of that case study on 2 workers,
   Rerun logging at 1 kHz and signals stored at 1 kHz: wall time, the time
   split into simulate / store / log (summed over runs), the recording's size
@@ -248,9 +249,10 @@ def main() -> None:
     report = report_1000()
     dask = dask_overhead()
     from benchmarks.peers.compare import compare
-    from benchmarks.scaling import batch, length_scaling
+    from benchmarks.scaling import batch, length_scaling, worker_memory
 
     batches = [batch(1), batch(2)]
+    memory = worker_memory()
     lengths = length_scaling()
     peers = compare()
     results = {
@@ -267,6 +269,7 @@ def main() -> None:
         "batch": batches,
         "batch_rtf_per_core": batches[1]["rtf_per_core"],
         "length_scaling_wall_s": lengths,
+        "worker_memory": memory,
         "speedup_vs_solve_ivp_rk45": peers["scipy solve_ivp RK45"]["speedup"],
         "numpy": np.__version__,
     }
@@ -304,7 +307,9 @@ def main() -> None:
         label = f"100 runs on {b['workers']} core(s), sim only [s]"
         print(f"{label:<34} {b['wall_s']:>12.2f}")
         print(f"{'  real-time factor per core':<34} {b['rtf_per_core']:>12.1f}")
-        print(f"{'  peak memory per worker [MB]':<34} {b['peak_rss_MB']:>12.0f}")
+    for runs in (5, 20):
+        value = memory[f"peak_rss_after_{runs}_runs_MB"]
+        print(f"{f'worker peak memory, {runs} runs [MB]':<34} {value:>12.0f}")
     for length, wall in lengths.items():
         print(f"{'one run of ' + length.replace('_', ' ') + ' [s]':<34} {wall:>12.3f}")
     print()

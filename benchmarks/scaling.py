@@ -3,7 +3,8 @@
 - batch: 100 Monte Carlo runs of the 10 s case study (K_s dispersed) on 1 and
   on 2 worker processes; real-time factor per core;
 - length: one run of 1, 10 and 100 s; wall time should grow linearly;
-- memory: peak resident memory of a worker process after its runs.
+- memory: peak resident memory of a fresh worker process after 5 and after
+  20 runs (bounded: it must not grow with the number of runs).
 """
 
 from __future__ import annotations
@@ -45,17 +46,29 @@ def batch(workers: int) -> dict[str, float]:
     _run(0)  # compiled (the forked workers inherit it)
     start = time.perf_counter()
     if workers == 1:
-        peaks = [_run(i) for i in range(RUNS)]
+        for i in range(RUNS):
+            _run(i)
     else:
         with multiprocessing.get_context("fork").Pool(workers) as pool:
-            peaks = pool.map(_run, range(RUNS), chunksize=5)
+            pool.map(_run, range(RUNS), chunksize=5)
     wall = time.perf_counter() - start
     return {
         "workers": workers,
         "wall_s": wall,
         "rtf_per_core": RUNS * DURATION_S / wall / workers,
-        "peak_rss_MB": max(peaks) / 1024,
     }
+
+
+def _memory_probe(_: int) -> tuple[float, float]:
+    peaks = [_run(i) for i in range(20)]
+    return peaks[4] / 1024, peaks[-1] / 1024
+
+
+def worker_memory() -> dict[str, float]:
+    """Peak resident memory [MB] of a fresh (spawned) worker after 5 and after 20 runs."""
+    with multiprocessing.get_context("spawn").Pool(1) as pool:
+        after_5, after_20 = pool.map(_memory_probe, [0])[0]
+    return {"peak_rss_after_5_runs_MB": after_5, "peak_rss_after_20_runs_MB": after_20}
 
 
 def length_scaling() -> dict[str, float]:
