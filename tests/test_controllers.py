@@ -55,6 +55,13 @@ def test_fuzzy_set_width_is_configurable() -> None:
 def test_fuzzy_input_ranges_are_validated() -> None:
     with pytest.raises(ValueError, match="must exceed minimum"):
         FuzzyInput(signal="omega_m", minimum=1.0, maximum=-1.0)
+    with pytest.raises(ValueError, match=r"greater than or equal to 0\.05"):
+        FuzzyInput(signal="omega_m", minimum=-1.0, maximum=1.0, width_factor=0.02)
+    narrowest = FuzzySystem(
+        inputs=[FuzzyInput(signal="omega_m", minimum=-4, maximum=4, sets=9, width_factor=0.05)]
+    )
+    xi = _basis(narrowest, 0.37, 0.0)
+    assert np.all(np.isfinite(xi)) and xi.sum() == pytest.approx(1.0, abs=1e-12)
 
 
 def test_structure_invariance_feedforward_cancels_the_surplus_torque() -> None:

@@ -52,8 +52,10 @@ class FuzzyInput(StrictModel):
     minimum: Finite
     maximum: Finite
     sets: Annotated[int, Field(ge=2, le=MAX_SETS)] = 7
-    width_factor: Annotated[float, Field(gt=0.0, le=10.0)] = Field(
-        1.0, description="Gaussian width sigma in units of the centre spacing."
+    width_factor: Annotated[float, Field(ge=0.05, le=10.0)] = Field(
+        1.0,
+        description="Gaussian width sigma in units of the centre spacing (at least 0.05: "
+        "narrower sets no longer overlap in double precision).",
     )
 
     @model_validator(mode="after")
