@@ -91,6 +91,13 @@ def _thin(s: Series) -> tuple[np.ndarray, np.ndarray]:
     return s.x[keep], s.y[keep]
 
 
+def _points(x: np.ndarray, y: np.ndarray) -> str:
+    """SVG polyline points "x,y x,y ..." at 0.1 px (one format call: a per-point loop
+    was two thirds of a run page's time)."""
+    pairs = np.column_stack([x, y]).ravel().tolist()
+    return " ".join(["%.1f,%.1f"] * x.size) % tuple(pairs)
+
+
 def render(chart: Chart) -> str:
     """The chart as an inline <svg> element (a string of trusted markup; labels escaped)."""
     thinned = [(s, *_thin(s)) for s in chart.series]
@@ -184,7 +191,7 @@ def render(chart: Chart) -> str:
     for i, (s, x, y) in enumerate(thinned):
         color = s.color or PALETTE[i % len(PALETTE)]
         ok = np.isfinite(y)
-        points = " ".join(f"{a:.1f},{b:.1f}" for a, b in zip(px(x[ok]), py(y[ok]), strict=True))
+        points = _points(px(x[ok]), py(y[ok]))
         dash = ' stroke-dasharray="5 3"' if s.dashed else ""
         if s.markers:
             for a, b in zip(px(x[ok]), py(y[ok]), strict=True):
