@@ -31,7 +31,7 @@ from typing import ClassVar, Literal
 import numpy as np
 from pydantic import Field
 
-from qualify.control.fuzzy import MAX_INPUTS, MAX_SETS, FuzzySystem, fuzzy_memberships
+from qualify.control.fuzzy import MAX_INPUTS, MAX_SETS, FuzzySystem, fuzzy_basis
 from qualify.control.interface import (
     M_ACCEL_A,
     M_OMEGA_A,
@@ -149,8 +149,8 @@ class AdaptiveFuzzySlidingMode(SlidingMode):
         return np.concatenate([self._base_parameters(), tail, self.fuzzy.layout()])
 
     def initial_state(self) -> np.ndarray:
-        """Fuzzy weights (zero) and scratch memberships."""
-        return np.zeros(self.fuzzy.rules + _SCRATCH)
+        """Fuzzy weights (zero), the basis, and scratch memberships."""
+        return np.zeros(2 * self.fuzzy.rules + _SCRATCH)
 
 
 @jit
@@ -172,29 +172,22 @@ def sliding_mode_step(
     if params[_P_COMPENSATE] > 0.0:
         f_measured = params[_P_KS_OVER_J] * torque + K_s * (measurement[M_ACCEL_A] + a * omega_a)
     f_fuzzy = 0.0
+    rules = int(params[_P_RULES])
     if params[_P_FUZZY] > 0.0:
-        # state: the weights (rules, first input fastest), then the memberships
-        rules = int(params[_P_RULES])
-        n1, n2, n3 = fuzzy_memberships(params, _P_LAYOUT, measurement, e, s, state, rules)
-        first, second, third = rules, rules + MAX_SETS, rules + 2 * MAX_SETS
-        adapt = params[_P_ADAPT] > 0.0
-        step = params[_P_GAMMA_DT] * s
-        leak, bound = params[_P_LEAK_DT], params[_P_BOUND]
-        r = 0
-        for j3 in range(n3):
-            for j2 in range(n2):
-                # f_hat = sum over rules of w xi, with xi = mu1 * (mu2 mu3): a sum a row
-                outer = state[second + j2] * state[third + j3]
-                row = 0.0
-                for j1 in range(n1):
-                    row += state[r + j1] * state[first + j1]
-                f_fuzzy += row * outer
-                if adapt:  # after the estimate: d theta = -gamma T s xi (- leakage)
-                    for j1 in range(n1):
-                        w = state[r + j1]
-                        w = w - step * (state[first + j1] * outer) - leak * w
-                        state[r + j1] = bound if w > bound else (-bound if w < -bound else w)
-                r += n1
+        # state: weights [0, rules), basis [rules, 2 rules), then the memberships
+        fuzzy_basis(params, _P_LAYOUT, measurement, e, s, state, 2 * rules, rules)
+        if params[_P_ADAPT] > 0.0:  # estimate with the weights, then adapt them, in one pass
+            step = params[_P_GAMMA_DT] * s
+            leak, bound = params[_P_LEAK_DT], params[_P_BOUND]
+            for r in range(rules):
+                w = state[r]
+                xi = state[rules + r]
+                f_fuzzy += w * xi
+                w = w - step * xi - leak * w
+                state[r] = bound if w > bound else (-bound if w < -bound else w)
+        else:
+            for r in range(rules):
+                f_fuzzy += state[r] * state[rules + r]
 
     sat = clamp(s / params[_P_PHI], 1.0)
     u = (
