@@ -25,6 +25,8 @@ Writes ``bench/results.json`` and prints a table. Measured now:
 - ``campaign_1000_runs_wall_s``: a 1000-run Monte Carlo of the 10 s case study on
   2 workers, Rerun at 1 kHz, signals stored at 1 kHz, results, JUnit and the
   full HTML report, end to end, with the time split (about 6 GB of output).
+- ``campaign_wall_s_by_runs``: the same campaign with 10, 100 and 1000 runs
+  (wall time should grow linearly);
 - ``campaign_100``: a 100-run Monte Carlo of that case study on 2 workers,
   Rerun logging at 1 kHz and signals stored at 1 kHz: wall time, the time
   split into simulate / store / log (summed over runs), the recording's size
@@ -244,8 +246,10 @@ def main() -> None:
     cold = cold_start_s()
     walls = single_run_wall_s()
     median = statistics.median(walls)
+    campaign_10 = campaign_100(10)
     campaign = campaign_100()
     campaign_1000 = campaign_100(1000)
+    by_runs = {10: campaign_10, 100: campaign, 1000: campaign_1000}
     report = report_1000()
     dask = dask_overhead()
     from benchmarks.peers.compare import compare
@@ -263,6 +267,7 @@ def main() -> None:
         "campaign_100": campaign,
         "campaign_1000": campaign_1000,
         "campaign_1000_runs_wall_s": campaign_1000["wall_s"],
+        "campaign_wall_s_by_runs": {str(n): c["wall_s"] for n, c in by_runs.items()},
         "report_1000": report,
         "dask": dask,
         "peers": peers,
@@ -289,6 +294,9 @@ def main() -> None:
     for key in ("simulate_s", "store_s", "log_s"):
         print(f"{'  summed over runs: ' + key:<34} {campaign_1000[key]:>12.1f}")
     print(f"{'  report re-render [s]':<34} {campaign_1000['report_rerender_s']:>12.1f}")
+    for n, c in by_runs.items():
+        label = f"{n} runs: wall [s], per run [ms]"
+        print(f"{label:<34} {c['wall_s']:>12.2f} {1000 * c['wall_s'] / n:>8.1f}")
     print(f"{'1000-run report, render [s]':<34} {report['render_wall_s']:>12.2f}")
     print(f"{'  per run [ms]':<34} {report['render_per_run_ms']:>12.2f}")
     print(f"{'  index.html [kB]':<34} {report['index_html_bytes'] / 1e3:>12.0f}")
