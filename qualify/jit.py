@@ -15,17 +15,13 @@ from numba.core import cgutils
 from numba.extending import intrinsic
 
 
-def jit(function: Callable | None = None, *, inline: bool = True) -> Callable:
+def jit(function: Callable) -> Callable:
     """Compile ``function`` with numba, cached across processes.
 
     Compiled callers inline it (numba IR inlining, so that reference counting
-    between caller and callee can be pruned) unless ``inline`` is False.
+    between caller and callee can be pruned).
     """
-
-    def compile_(f: Callable) -> Callable:
-        return njit(cache=True, inline="always" if inline else "never")(f)
-
-    return compile_ if function is None else compile_(function)
+    return njit(cache=True, inline="always")(function)
 
 
 @intrinsic

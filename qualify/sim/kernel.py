@@ -139,6 +139,11 @@ def _rk4_substep(
         x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
 
 
+def kernel_workspace(n_diagnostics: int) -> np.ndarray:
+    """Scratch for :func:`run_kernel`: diagnostics, measurements, servo, RK4 stages."""
+    return np.zeros(n_diagnostics + N_MEASUREMENTS + N_SERVO_STATES + 5 * N_STATES)
+
+
 @jit
 def run_kernel(
     p: PlantConstants,
@@ -158,6 +163,7 @@ def run_kernel(
     torque_noise: np.ndarray,
     x: np.ndarray,
     out: np.ndarray,
+    workspace: np.ndarray,
 ) -> tuple[int, int, int]:
     """Simulate ``out.shape[1]`` control periods; returns (status, step reached, state index).
 
@@ -169,54 +175,12 @@ def run_kernel(
     that does not use the measured angle) are on the control grid;
     ``prescribed_angle`` and ``prescribed_speed`` hold the actuator's motion
     at every half substep in prescribed mode (empty otherwise);
-    ``torque_noise`` [Nm] is one sample per step or empty.
+    ``torque_noise`` [Nm] is one sample per step or empty. ``workspace``
+    (:func:`kernel_workspace`) is the loop's scratch.
+
+    Called from Python, which owns every array for the whole call: the loop
+    borrows them.
     """
-    n_diag = out.shape[0] - N_SIGNALS
-    workspace = np.zeros(n_diag + N_MEASUREMENTS + N_SERVO_STATES + 5 * N_STATES)
-    return _time_loop(
-        p,
-        s,
-        controller_kind,
-        controller_params,
-        controller_state,
-        mode,
-        dt,
-        n_sub,
-        servo_every,
-        theta_cmd,
-        reference_base,
-        reference_gain,
-        prescribed_angle,
-        prescribed_speed,
-        torque_noise,
-        x,
-        out,
-        workspace,
-    )
-
-
-@jit(inline=False)  # a real call: the caller owns every array while the loop borrows them
-def _time_loop(
-    p: PlantConstants,
-    s: ServoConstants,
-    controller_kind: int,
-    controller_params: np.ndarray,
-    controller_state: np.ndarray,
-    mode: int,
-    dt: float,
-    n_sub: int,
-    servo_every: int,
-    theta_cmd: np.ndarray,
-    reference_base: np.ndarray,
-    reference_gain: np.ndarray,
-    prescribed_angle: np.ndarray,
-    prescribed_speed: np.ndarray,
-    torque_noise: np.ndarray,
-    x: np.ndarray,
-    out: np.ndarray,
-    workspace: np.ndarray,
-) -> tuple[int, int, int]:
-    """:func:`run_kernel`, with ``workspace`` for the loop's scratch vectors."""
     # Borrowed views: numba's reference counting of arrays passed around the
     # loop is atomic and cost a third of each step (docs/performance.md).
     controller_params = borrowed(controller_params)

@@ -36,7 +36,13 @@ from qualify.rig.plant import (
     plant_constants,
     stored_energy,
 )
-from qualify.sim.kernel import STATUS_BAD_CONTROL, STATUS_OK, STATUS_OUT_OF_BOUNDS, run_kernel
+from qualify.sim.kernel import (
+    STATUS_BAD_CONTROL,
+    STATUS_OK,
+    STATUS_OUT_OF_BOUNDS,
+    kernel_workspace,
+    run_kernel,
+)
 from qualify.sim.signals import N_SIGNALS, SIGNAL_NAMES
 
 # RK4 substep rule: h * (spectral radius of the linearised plant) <= this.
@@ -265,6 +271,7 @@ def simulate(
         torque_noise,
         x,
         out,
+        kernel_workspace(len(controller.diagnostics)),
     )
     if status != STATUS_OK:
         raise _divergence(status, k_stop, state_index, dt)
