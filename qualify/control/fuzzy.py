@@ -154,7 +154,7 @@ def _memberships(
 
 
 @jit
-def fuzzy_memberships(
+def fuzzy_basis(
     layout: np.ndarray,
     layout_at: int,
     measurement: np.ndarray,
@@ -162,12 +162,12 @@ def fuzzy_memberships(
     sliding: float,
     scratch: np.ndarray,
     memberships_at: int,
-) -> tuple[int, int, int]:
-    """Normalised memberships of each input into scratch[memberships_at:] (MAX_SETS an input).
+    xi_at: int,
+) -> None:
+    """Write the normalised basis (one entry per rule) into scratch[xi_at:].
 
-    ``layout[layout_at:]`` describes the inputs (:meth:`FuzzySystem.layout`).
-    Returns the set counts (n1, n2, n3), 1 for an absent input (whose one
-    membership is 1).
+    ``layout[layout_at:]`` describes the inputs (:meth:`FuzzySystem.layout`);
+    ``scratch[memberships_at:]`` holds MAX_INPUTS x MAX_SETS memberships.
     """
     n_inputs = int(layout[layout_at])
     for i in range(MAX_INPUTS):
@@ -186,34 +186,15 @@ def fuzzy_memberships(
         sets = int(layout[base + 3])
         c0, spacing = layout[base + 1], layout[base + 2]
         inverse_spacing, inverse_sigma = layout[base + 4], layout[base + 5]
-        r, decay = layout[base + 6], layout[base + 7]
-        _memberships(x, c0, spacing, sets, inverse_spacing, inverse_sigma, r, decay, scratch, at)
+        ratio, decay = layout[base + 6], layout[base + 7]
+        _memberships(
+            x, c0, spacing, sets, inverse_spacing, inverse_sigma, ratio, decay, scratch, at
+        )
+    # rules are ordered with the first input varying fastest
     sets_at = layout_at + 1 + 3
     n1 = int(layout[sets_at])
     n2 = int(layout[sets_at + FIELDS_PER_INPUT]) if n_inputs > 1 else 1
     n3 = int(layout[sets_at + 2 * FIELDS_PER_INPUT]) if n_inputs > 2 else 1
-    return n1, n2, n3
-
-
-@jit
-def fuzzy_basis(
-    layout: np.ndarray,
-    layout_at: int,
-    measurement: np.ndarray,
-    torque_error: float,
-    sliding: float,
-    scratch: np.ndarray,
-    memberships_at: int,
-    xi_at: int,
-) -> None:
-    """Write the normalised basis (one entry per rule) into scratch[xi_at:].
-
-    Rules are ordered with the first input varying fastest; the memberships
-    go to scratch[memberships_at:] (:func:`fuzzy_memberships`).
-    """
-    n1, n2, n3 = fuzzy_memberships(
-        layout, layout_at, measurement, torque_error, sliding, scratch, memberships_at
-    )
     first, second, third = memberships_at, memberships_at + MAX_SETS, memberships_at + 2 * MAX_SETS
     r = xi_at
     for j3 in range(n3):
