@@ -102,7 +102,7 @@ monte_carlo:
 """
 
 
-def campaign_100(count: int = 100) -> dict[str, float]:
+def logged_campaign(count: int = 100) -> dict[str, float]:
     """Wall time and time split of a Monte Carlo campaign with logging, on 2 workers."""
     from qualify.campaign.expand import expand
     from qualify.campaign.loader import load_campaign
@@ -246,9 +246,9 @@ def main() -> None:
     cold = cold_start_s()
     walls = single_run_wall_s()
     median = statistics.median(walls)
-    campaign_10 = campaign_100(10)
-    campaign = campaign_100()
-    campaign_1000 = campaign_100(1000)
+    campaign_10 = logged_campaign(10)
+    campaign = logged_campaign()
+    campaign_1000 = logged_campaign(1000)
     by_runs = {10: campaign_10, 100: campaign, 1000: campaign_1000}
     report = report_1000()
     dask = dask_overhead()

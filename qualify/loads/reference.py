@@ -94,8 +94,9 @@ def load_reference(
         (A0, G0), (A1, G1), (A2, G2) = (load.linear_terms(c) for c in shifted)
         A, G = _derivatives(A0, A1, A2, dt), _derivatives(G0, G1, G2, dt)  # one row if constant
         if load.angle_source == "measured":
-            rows = t.size if constant else 1
-            return LoadReference(base=np.repeat(A, rows, axis=0), gain=np.repeat(G, rows, axis=0))
+            if constant:  # the one row holds at every sample
+                A, G = np.repeat(A, t.size, axis=0), np.repeat(G, t.size, axis=0)
+            return LoadReference(base=A, gain=G)
         base = np.column_stack(
             [
                 A[:, 0] + G[:, 0] * delta,
