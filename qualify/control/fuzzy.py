@@ -203,3 +203,37 @@ def fuzzy_basis(
             for j1 in range(n1):
                 scratch[r] = scratch[first + j1] * outer
                 r += 1
+
+
+@jit
+def fuzzy_estimate(weights: np.ndarray, basis: np.ndarray) -> float:
+    """theta^T xi, summed in four interleaved partial sums.
+
+    A fixed order (partial sum r mod 4, then (s0 + s1) + (s2 + s3)): the
+    compiler can keep the four sums in one vector register without
+    reassociating anything, so the result is the same on every CPU.
+    """
+    n = weights.shape[0]
+    s0 = s1 = s2 = s3 = 0.0
+    quads = n - n % 4
+    for r in range(0, quads, 4):
+        s0 += weights[r] * basis[r]
+        s1 += weights[r + 1] * basis[r + 1]
+        s2 += weights[r + 2] * basis[r + 2]
+        s3 += weights[r + 3] * basis[r + 3]
+    for r in range(quads, n):
+        s0 += weights[r] * basis[r]
+    return (s0 + s1) + (s2 + s3)
+
+
+@jit
+def adapt_weights(
+    weights: np.ndarray, basis: np.ndarray, step: float, leak: float, bound: float
+) -> None:
+    """One Euler step of d theta/dt = -gamma s xi - gamma sigma theta, then |theta| <= bound.
+
+    ``step`` is gamma s dt and ``leak`` gamma sigma dt.
+    """
+    for r in range(weights.shape[0]):
+        w = weights[r] - step * basis[r] - leak * weights[r]
+        weights[r] = min(max(w, -bound), bound)

@@ -31,7 +31,14 @@ from typing import ClassVar, Literal
 import numpy as np
 from pydantic import Field
 
-from qualify.control.fuzzy import MAX_INPUTS, MAX_SETS, FuzzySystem, fuzzy_basis
+from qualify.control.fuzzy import (
+    MAX_INPUTS,
+    MAX_SETS,
+    FuzzySystem,
+    adapt_weights,
+    fuzzy_basis,
+    fuzzy_estimate,
+)
 from qualify.control.interface import (
     M_ACCEL_A,
     M_OMEGA_A,
@@ -176,18 +183,13 @@ def sliding_mode_step(
     if params[_P_FUZZY] > 0.0:
         # state: weights [0, rules), basis [rules, 2 rules), then the memberships
         fuzzy_basis(params, _P_LAYOUT, measurement, e, s, state, 2 * rules, rules)
-        if params[_P_ADAPT] > 0.0:  # estimate with the weights, then adapt them, in one pass
-            step = params[_P_GAMMA_DT] * s
-            leak, bound = params[_P_LEAK_DT], params[_P_BOUND]
-            for r in range(rules):
-                w = state[r]
-                xi = state[rules + r]
-                f_fuzzy += w * xi
-                w = w - step * xi - leak * w
-                state[r] = bound if w > bound else (-bound if w < -bound else w)
-        else:
-            for r in range(rules):
-                f_fuzzy += state[r] * state[rules + r]
+        weights = state[:rules]
+        basis = state[rules : 2 * rules]
+        f_fuzzy = fuzzy_estimate(weights, basis)
+        if params[_P_ADAPT] > 0.0:
+            adapt_weights(
+                weights, basis, params[_P_GAMMA_DT] * s, params[_P_LEAK_DT], params[_P_BOUND]
+            )
 
     sat = clamp(s / params[_P_PHI], 1.0)
     u = (
