@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import shutil
 from pathlib import Path
 
@@ -157,3 +158,23 @@ def test_report_re_renders_from_stored_results(reports: Path) -> None:
     page.unlink()
     assert main(["report", str(reports / "report-check")]) == 0
     assert page.is_file() and "Run matrix" in page.read_text()
+
+
+def test_run_page_from_the_worker_equals_the_page_rendered_from_stored_signals(
+    reports: Path,
+) -> None:
+    folder = reports / "report-check"
+    pages = sorted(folder.glob("runs/*/index.html"))
+    from_worker = [page.read_text() for page in pages]
+    for page in pages:
+        page.unlink()
+    assert main(["report", str(folder)]) == 0
+
+    def without_date(html: str) -> str:
+        return re.sub(r"generated [0-9T:+-]+", "", html)
+
+    runs = json.loads((folder / "results.json").read_text())["runs"]
+    assert len(pages) == len(runs) > 1 and all(page.is_file() for page in pages)
+    assert "<svg" in from_worker[0]
+    for page, html in zip(pages, from_worker, strict=True):
+        assert without_date(page.read_text()) == without_date(html)

@@ -31,7 +31,7 @@ SCHEDULER_ENV = "QUALIFY_DASK_SCHEDULER"
 def execute_run_on_worker(
     spec: dict[str, Any],
     run_dir: str,
-    application_id: str,
+    campaign: str,
     recording: RecordingOptions,
     file_hashes: dict[str, str],
 ) -> dict[str, Any]:
@@ -55,7 +55,7 @@ def execute_run_on_worker(
             }
             write_json(Path(run_dir) / RESULT_FILE, record)
             return record
-    return execute_run(spec, run_dir, application_id, recording)
+    return execute_run(spec, run_dir, campaign, recording)
 
 
 @contextmanager
@@ -89,7 +89,7 @@ def dask_client(scheduler: str | None, workers: int) -> Iterator[Any]:
 def run_on_dask(
     client: Any,
     pending: list[tuple[dict[str, Any], str]],
-    application_id: str,
+    campaign: str,
     recording: RecordingOptions,
     collect: Callable[[dict[str, Any]], None],
 ) -> None:
@@ -104,10 +104,10 @@ def run_on_dask(
                 execute_run_on_worker,
                 spec,
                 run_dir,
-                application_id,
+                campaign,
                 recording,
                 hashes,
-                key=f"qualify-{application_id}-{spec['id']}-{spec['inputs_sha256'][:12]}",
+                key=f"qualify-{campaign}-{spec['id']}-{spec['inputs_sha256'][:12]}",
                 pure=False,
                 retries=2,
             )

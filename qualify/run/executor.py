@@ -31,7 +31,7 @@ from qualify.sinks.files import read_json
 from qualify.sinks.junit import write_junit
 from qualify.sinks.recording import (
     RECORDING_FILE,
-    RecordingMerge,
+    CampaignRecording,
     RecordingOptions,
     logging_disabled_by_environment,
 )
@@ -124,6 +124,15 @@ def campaign_document(loaded: LoadedCampaign, runs: list[dict[str, Any]]) -> dic
     }
 
 
+def _recording_of(folder: Path, record: dict[str, Any]) -> Path | None:
+    """A finished run's recording file (None if it has none)."""
+    return (
+        folder / "runs" / record["id"] / RECORDING_FILE
+        if RECORDING_FILE in record.get("files", {})
+        else None
+    )
+
+
 def run_campaign(
     loaded: LoadedCampaign,
     specs: list[RunSpec],
@@ -148,7 +157,6 @@ def run_campaign(
     logging = loaded.campaign.logging
     enabled = rerun and logging.rerun and not logging_disabled_by_environment()
     recording = RecordingOptions(enabled=enabled, rate_Hz=logging.rate_Hz)
-    application_id = f"qualify-{name}"
     with ExitStack() as stack:
         if executor == "dask" and client is None:  # connect before touching the output folder
             from qualify.run.dask_executor import dask_client
@@ -162,7 +170,6 @@ def run_campaign(
             resume,
             progress,
             recording,
-            application_id,
             executor,
             client,
         )
@@ -176,7 +183,6 @@ def _execute(
     resume: bool,
     progress: bool,
     recording: RecordingOptions,
-    application_id: str,
     executor: str,
     client: Any,
 ) -> CampaignOutcome:
@@ -195,42 +201,49 @@ def _execute(
         total=len(specs), initial=skipped, unit="run", desc=name, disable=not progress, leave=False
     )
     failures = sum(r["verdict"] != "pass" for r in records.values())
+    with ExitStack() as stack:
+        campaign_recording = None
+        if recording.enabled:
+            campaign_recording = stack.enter_context(
+                CampaignRecording(folder / f"{name}.rrd", [spec.index for spec in specs])
+            )
+            for record in records.values():
+                campaign_recording.add(record["index"], _recording_of(folder, record))
 
-    def collect(record: dict[str, Any]) -> None:
-        nonlocal failures
-        records[record["index"]] = record
-        failures += record["verdict"] != "pass"
-        bar.set_postfix(failures=failures, refresh=False)
-        bar.update()
+        def collect(record: dict[str, Any]) -> None:
+            nonlocal failures
+            records[record["index"]] = record
+            failures += record["verdict"] != "pass"
+            bar.set_postfix(failures=failures, refresh=False)
+            bar.update()
+            if campaign_recording is not None:
+                campaign_recording.add(record["index"], _recording_of(folder, record))
 
-    work = [(asdict(spec), str(folder / "runs" / spec.id)) for spec in pending]
-    if executor == "dask" and work:
-        from qualify.run.dask_executor import run_on_dask
+        work = [(asdict(spec), str(folder / "runs" / spec.id)) for spec in pending]
+        if executor == "dask" and work:
+            from qualify.run.dask_executor import run_on_dask
 
-        run_on_dask(client, work, application_id, recording, collect)
-    elif jobs <= 1 or len(work) <= 1:
-        for spec, run_dir in work:
-            collect(execute_run(spec, run_dir, application_id, recording))
-    else:
-        warm_up()
-        context = multiprocessing.get_context("fork")  # workers inherit the compiled kernel
-        with ProcessPoolExecutor(max_workers=jobs, mp_context=context) as pool:
-            futures = [
-                pool.submit(execute_run, spec, run_dir, application_id, recording)
-                for spec, run_dir in work
-            ]
-            for future in as_completed(futures):
-                collect(future.result())
-    bar.close()
-    runs = [records[i] for i in sorted(records)]
-    document = campaign_document(loaded, runs)
-    write_junit(folder / "junit.xml", name, runs)
-    if recording.enabled:
-        parts = [folder / "runs" / r["id"] / RECORDING_FILE for r in runs]
-        merge = RecordingMerge([p for p in parts if p.is_file()], folder / f"{name}.rrd")
-    write_results(folder / "results.json", document)
-    render_run_pages(folder, jobs=jobs)  # while the recordings merge in the background
-    if recording.enabled:
-        merge.finish()
+            run_on_dask(client, work, name, recording, collect)
+        elif jobs <= 1 or len(work) <= 1:
+            for spec, run_dir in work:
+                collect(execute_run(spec, run_dir, name, recording))
+        else:
+            warm_up()
+            context = multiprocessing.get_context("fork")  # workers inherit the compiled kernel
+            with ProcessPoolExecutor(max_workers=jobs, mp_context=context) as pool:
+                futures = [
+                    pool.submit(execute_run, spec, run_dir, name, recording)
+                    for spec, run_dir in work
+                ]
+                for future in as_completed(futures):
+                    collect(future.result())
+        bar.close()
+        runs = [records[i] for i in sorted(records)]
+        document = campaign_document(loaded, runs)
+        write_junit(folder / "junit.xml", name, runs)
+        write_results(folder / "results.json", document)
+        render_run_pages(folder, jobs=jobs, missing_only=True)  # workers render theirs
+        if campaign_recording is not None:
+            campaign_recording.finish()
     render_campaign_page(folder)
     return CampaignOutcome(name, folder, document["verdict"], document["counts"], skipped)

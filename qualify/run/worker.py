@@ -1,8 +1,9 @@
 """Execute one run specification: simulate, evaluate the criteria, store the signals.
 
 Runs in a worker process with nothing but its specification. The run's files
-(``signals.parquet``, then ``result.json`` last) are written atomically, so a
-run directory with a ``result.json`` is complete.
+(``signals.parquet``, its recording, its report page, then ``result.json``
+last) are written atomically, so a run directory with a ``result.json`` is
+complete.
 """
 
 from __future__ import annotations
@@ -27,7 +28,13 @@ from qualify.rig.analysis import locked_torque_per_volt, zero_order_hold
 from qualify.sim import Scenario, SimOptions, simulate
 from qualify.sim.simulate import TorqueReference
 from qualify.sinks.files import atomic_write, file_entry, write_json
-from qualify.sinks.recording import RECORDING_FILE, RecordingOptions, write_run_recording
+from qualify.sinks.recording import (
+    RECORDING_FILE,
+    RecordingOptions,
+    application_id,
+    write_run_recording,
+)
+from qualify.sinks.report import CHART_COLUMNS, render_run_page
 
 SIGNALS_FILE = "signals.parquet"
 BASELINE_FILE = "baseline.parquet"
@@ -133,10 +140,11 @@ def record_header(spec: dict[str, Any]) -> dict[str, Any]:
 def execute_run(
     spec: dict[str, Any],
     run_dir: str,
-    application_id: str = "qualify",
+    campaign: str = "qualify",
     recording: RecordingOptions | None = None,
 ) -> dict[str, Any]:
-    """Run one specification and write its files; returns the run record (never raises).
+    """Run one specification of ``campaign`` and write its files and its report page;
+    returns the run record (never raises).
 
     ``recording`` None or disabled writes no Rerun recording.
     """
@@ -144,6 +152,7 @@ def execute_run(
     start = time.perf_counter()
     timing: dict[str, float] = {}
     signals = None
+    stored_every = 1
     record = record_header(spec)
     try:
         data = spec["data"]
@@ -161,8 +170,8 @@ def execute_run(
             columns = ["time_s", "torque_ref_Nm", "torque_load_Nm"]
             _write_parquet(directory / BASELINE_FILE, baseline[columns])
         rate = data["simulation"]["control_rate_Hz"]
-        every = round(rate / (data["simulation"].get("storage_rate_Hz") or rate))
-        _write_parquet(directory / SIGNALS_FILE, signals, every)
+        stored_every = round(rate / (data["simulation"].get("storage_rate_Hz") or rate))
+        _write_parquet(directory / SIGNALS_FILE, signals, stored_every)
         timing["store_s"] = time.perf_counter() - stored
         record.update(
             verdict=worst_verdict([c["verdict"] for c in criteria]),
@@ -184,7 +193,7 @@ def execute_run(
         try:
             write_run_recording(
                 directory / RECORDING_FILE,
-                application_id,
+                application_id(campaign),
                 record,
                 spec["data"],
                 signals,
@@ -203,5 +212,10 @@ def execute_run(
     }
     record["wall_s"] = time.perf_counter() - start
     record["timing"] = timing
+    try:  # from the signals in memory: the page is the one `qualify report` renders
+        charted = None if signals is None else signals.iloc[::stored_every][list(CHART_COLUMNS)]
+        render_run_page(directory.parent.parent, campaign, record, charted)
+    except Exception as exc:  # the run's results stand; `qualify report` can render it again
+        record["report_error"] = f"{type(exc).__name__}: {exc}"
     write_json(directory / RESULT_FILE, record)
     return record

@@ -22,10 +22,12 @@ point is an exact sample of the full-rate signal.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import subprocess
 import sys
+import tempfile
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -103,6 +105,11 @@ LIMIT_LINES = {  # metric -> (entity group, factor from the metric's unit to the
     "surplus_peak_Nm": ("torque", 1.0),
     "position_max_deg": ("actuator", 1.0),
 }
+
+
+def application_id(campaign: str) -> str:
+    """The Rerun application id of a campaign's recordings."""
+    return f"qualify-{campaign}"
 
 
 @dataclass(frozen=True)
@@ -238,7 +245,7 @@ def _run_document(record: dict[str, Any]) -> str:
 
 def write_run_recording(
     path: Path,
-    application_id: str,
+    application: str,
     record: dict[str, Any],
     spec: dict[str, Any],
     signals: pd.DataFrame | None,
@@ -249,7 +256,7 @@ def write_run_recording(
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.tmp")
     tmp.unlink(missing_ok=True)
-    with rr.RecordingStream(application_id, recording_id=record["id"]) as rec:
+    with rr.RecordingStream(application, recording_id=record["id"]) as rec:
         rec.save(str(tmp), default_blueprint=blueprint())
         rec.send_recording_name(record["id"])
         rec.send_property(
@@ -323,35 +330,60 @@ def _log_limits(rec: rr.RecordingStream, spec: dict[str, Any], signals: pd.DataF
             )
 
 
-class RecordingMerge:
-    """``rerun rrd merge`` of the runs' recordings into one file, running in the background.
+class CampaignRecording:
+    """The campaign's ``.rrd``: every run's recording, streamed in run order while the runs go on.
 
-    ``start`` launches it; ``finish`` waits, checks it and renames the result
-    into place (so the campaign file is complete or absent, never partial).
+    The runs' files are piped, as they finish, through ``rerun rrd filter``
+    (which re-frames the recordings without recompacting them, so it keeps
+    up with the runs and little is left to do when the last one ends). Runs
+    are added in the order of ``order`` whatever order they finish in.
+    ``finish`` checks the result and renames it into place, so the campaign
+    file is complete or absent, never partial; leaving the ``with`` block
+    without ``finish`` discards it.
     """
 
-    def __init__(self, parts: list[Path], target: Path) -> None:
+    def __init__(self, target: Path, order: list[int]) -> None:
         self.target = target
         self.tmp = target.with_name(f".{target.name}.tmp")
         self.tmp.unlink(missing_ok=True)
-        command = [
-            sys.executable,
-            "-m",
-            "rerun_cli",
-            "rrd",
-            "merge",
-            *map(str, parts),
-            "-o",
-            str(self.tmp),
-        ]
+        self._order = order
+        self._next = 0
+        self._finished: dict[int, Path | None] = {}
+        # a file, not a pipe: a full pipe would stall the filter; closed in __exit__
+        self._stderr = tempfile.TemporaryFile(mode="w+")  # noqa: SIM115
+        command = [sys.executable, "-m", "rerun_cli", "rrd", "filter", "-o", str(self.tmp)]
         self.process = subprocess.Popen(
-            command, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True
+            command, stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=self._stderr
         )
 
+    def __enter__(self) -> CampaignRecording:
+        return self
+
+    def __exit__(self, *_: object) -> None:
+        if self.process.poll() is None:
+            self.process.kill()
+            self.process.wait()
+        self.tmp.unlink(missing_ok=True)
+        self._stderr.close()
+
+    def add(self, index: int, path: Path | None) -> None:
+        """Run ``index`` is done; ``path`` is its recording (None or absent: it has none)."""
+        self._finished[index] = path
+        while self._next < len(self._order) and self._order[self._next] in self._finished:
+            part = self._finished.pop(self._order[self._next])
+            self._next += 1
+            if part is not None and part.is_file():
+                try:
+                    self.process.stdin.write(part.read_bytes())
+                except BrokenPipeError:
+                    return  # the filter stopped; finish() reports why
+
     def finish(self) -> None:
-        """Wait for the merge; raise if it failed."""
-        _, stderr = self.process.communicate()
+        """Wait for the last recordings to pass; raise if the filter failed."""
+        with contextlib.suppress(BrokenPipeError):
+            self.process.stdin.close()
+        self.process.wait()
         if self.process.returncode != 0 or not self.tmp.is_file():
-            self.tmp.unlink(missing_ok=True)
-            raise RuntimeError(f"rerun rrd merge failed: {stderr.strip()[-500:]}")
+            self._stderr.seek(0)
+            raise RuntimeError(f"rerun rrd filter failed: {self._stderr.read().strip()[-500:]}")
         os.replace(self.tmp, self.target)

@@ -163,14 +163,19 @@ def run_charts(signals: pd.DataFrame, record: dict[str, Any], spec: dict[str, An
     return [render(chart) for chart in charts]
 
 
-def render_run_page(folder: Path, campaign: str, record: dict[str, Any]) -> None:
-    """``runs/<id>/index.html`` of one run."""
+def render_run_page(
+    folder: Path, campaign: str, record: dict[str, Any], signals: pd.DataFrame | None = None
+) -> None:
+    """``runs/<id>/index.html`` of one run.
+
+    ``signals`` (the stored rows, at least :data:`CHART_COLUMNS`) saves reading
+    them back from the run's signals file.
+    """
     run_dir = folder / "runs" / record["id"]
     spec = read_json(run_dir / "spec.json") if (run_dir / "spec.json").is_file() else {}
-    charts: list[str] = []
-    if (run_dir / SIGNALS_FILE).is_file():
+    if signals is None and (run_dir / SIGNALS_FILE).is_file():
         signals = pd.read_parquet(run_dir / SIGNALS_FILE, columns=list(CHART_COLUMNS))
-        charts = run_charts(signals, record, spec)
+    charts = [] if signals is None else run_charts(signals, record, spec)
     criteria = [
         {
             **c,
@@ -295,10 +300,13 @@ def _results(folder: Path) -> dict[str, Any]:
     return read_json(results_path)
 
 
-def render_run_pages(folder: Path, jobs: int = 1) -> None:
-    """Every run's page, on ``jobs`` processes."""
+def render_run_pages(folder: Path, jobs: int = 1, missing_only: bool = False) -> None:
+    """Every run's page (or only those not written yet), on ``jobs`` processes."""
     document = _results(folder)
-    jobs_args = [(str(folder), document["campaign"]["name"], r) for r in document["runs"]]
+    runs = document["runs"]
+    if missing_only:
+        runs = [r for r in runs if not (folder / "runs" / r["id"] / "index.html").is_file()]
+    jobs_args = [(str(folder), document["campaign"]["name"], r) for r in runs]
     if jobs > 1 and len(jobs_args) > 8:
         with ProcessPoolExecutor(max_workers=jobs) as pool:
             list(pool.map(_render_run_page_job, jobs_args, chunksize=16))
