@@ -134,11 +134,13 @@ def mark_extremes(values: np.ndarray, bucket: int, logged: np.ndarray) -> None:
         return
     for start in range(0, n, bucket):
         lowest = highest = start
+        low = high = values[start]
         for i in range(start + 1, min(start + bucket, n)):
-            if values[i] < values[lowest]:
-                lowest = i
-            if values[i] > values[highest]:
-                highest = i
+            value = values[i]
+            if value < low:
+                lowest, low = i, value
+            if value > high:
+                highest, high = i, value
         logged[lowest] = True
         logged[highest] = True
 
