@@ -127,6 +127,23 @@ def test_killed_campaign_resumes_to_the_same_results(tmp_path: Path) -> None:
     )
 
 
+def test_resume_runs_again_a_run_whose_files_were_damaged(tmp_path: Path, capsys) -> None:
+    campaign = write_small(tmp_path, runs=2, duration=0.5)
+    out = tmp_path / "out"
+    status = main(["run", str(campaign), "--out", str(out), "--jobs", "1"])
+    reference = _runs_without_timing(out / "small")
+    runs = sorted((out / "small" / "runs").iterdir())
+    damaged = runs[1] / "signals.parquet"
+    original = pd.read_parquet(damaged)
+    damaged.write_bytes(damaged.read_bytes()[:100])  # as an operating-system crash may leave it
+    capsys.readouterr()
+
+    assert main(["run", str(campaign), "--out", str(out), "--jobs", "1", "--resume"]) == status
+    assert f"{len(reference) - 1} resumed" in capsys.readouterr().out
+    assert _runs_without_timing(out / "small") == reference
+    pd.testing.assert_frame_equal(pd.read_parquet(damaged), original)
+
+
 def test_judge_reports_changed_verdicts_without_simulating(tmp_path: Path, capsys) -> None:
     campaign = write_small(tmp_path, runs=1)
     out = tmp_path / "out"

@@ -27,7 +27,7 @@ from qualify.evaluate.statistics import campaign_verdict, criterion_statistics
 from qualify.rig import Rig
 from qualify.run.worker import RESULT_FILE, execute_run
 from qualify.sim import Scenario, simulate
-from qualify.sinks.files import read_json
+from qualify.sinks.files import matches_entry, read_json
 from qualify.sinks.junit import write_junit
 from qualify.sinks.recording import (
     RECORDING_FILE,
@@ -64,16 +64,20 @@ def _prepare_folder(folder: Path, resume: bool) -> None:
 
 
 def _finished(folder: Path, spec: RunSpec, recording: RecordingOptions) -> dict[str, Any] | None:
-    path = folder / "runs" / spec.id / RESULT_FILE
-    if not path.is_file():
-        return None
-    if recording.enabled and not (folder / "runs" / spec.id / RECORDING_FILE).is_file():
+    """The record of a run that need not run again: same inputs, every file it lists intact."""
+    run_dir = folder / "runs" / spec.id
+    if recording.enabled and not (run_dir / RECORDING_FILE).is_file():
         return None
     try:
-        record = read_json(path)
+        record = read_json(run_dir / RESULT_FILE)
     except (OSError, ValueError):
         return None
-    return record if record.get("inputs_sha256") == spec.inputs_sha256 else None
+    if record.get("inputs_sha256") != spec.inputs_sha256:
+        return None
+    files = record.get("files", {})
+    if not all(matches_entry(run_dir / name, entry) for name, entry in files.items()):
+        return None
+    return record
 
 
 def warm_up() -> None:

@@ -3,7 +3,9 @@
 Runs in a worker process with nothing but its specification. The run's files
 (``signals.parquet``, its recording, its report page, then ``result.json``
 last) are written atomically, so a run directory with a ``result.json`` is
-complete.
+complete. They are not flushed to the disk one by one (a wait that left the
+cores idle a tenth of the time): after an operating-system crash, resume
+checks them against the sizes and hashes in ``result.json`` instead.
 """
 
 from __future__ import annotations
@@ -109,7 +111,7 @@ def _write_parquet(path: Path, frame: pd.DataFrame, every: int = 1) -> None:
     """
     table = pa.table({name: frame[name].to_numpy()[::every] for name in frame.columns})
     options = {"compression": "zstd", "use_dictionary": False, "use_byte_stream_split": True}
-    atomic_write(path, lambda handle: pq.write_table(table, handle, **options))
+    atomic_write(path, lambda handle: pq.write_table(table, handle, **options), durable=False)
 
 
 def judge(
@@ -160,7 +162,7 @@ def execute_run(
     record = record_header(spec)
     try:
         data = spec["data"]
-        write_json(directory / SPEC_FILE, data)
+        write_json(directory / SPEC_FILE, data, durable=False)
         rig, controller, scenario, options, context = build(data)
         result = simulate(rig, controller, scenario, options)
         signals = result.signals
@@ -221,5 +223,5 @@ def execute_run(
         render_run_page(directory.parent.parent, campaign, record, charted)
     except Exception as exc:  # the run's results stand; `qualify report` can render it again
         record["report_error"] = f"{type(exc).__name__}: {exc}"
-    write_json(directory / RESULT_FILE, record)
+    write_json(directory / RESULT_FILE, record, durable=False)
     return record

@@ -28,26 +28,42 @@ def file_entry(path: Path) -> dict[str, Any]:
     return {"size": path.stat().st_size, "sha256": sha256_of(path)}
 
 
-def atomic_write(path: Path, write: Callable[[BinaryIO], None]) -> None:
-    """Write via ``write(handle)`` into a temporary file beside ``path``, fsync, then rename."""
+def atomic_write(path: Path, write: Callable[[BinaryIO], None], durable: bool = True) -> None:
+    """Write via ``write(handle)`` into a temporary file beside ``path``, then rename it.
+
+    A reader, or a process killed mid-write, sees the old file or the complete
+    new one. ``durable`` also flushes it to the disk before the rename, so
+    that this holds across an operating-system crash or power loss; without
+    it (a run's files, which resume checks against the sizes and hashes in
+    the run's result.json) a crash may leave it empty or short.
+    """
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
         os.fchmod(fd, 0o666 & ~_UMASK)  # as a plain open() would create it
         with os.fdopen(fd, "wb") as handle:
             write(handle)
-            handle.flush()
-            os.fsync(handle.fileno())
+            if durable:
+                handle.flush()
+                os.fsync(handle.fileno())
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
 
 
-def write_json(path: Path, data: Any) -> None:
-    """JSON with sorted keys, written atomically."""
+def write_json(path: Path, data: Any, durable: bool = True) -> None:
+    """JSON with sorted keys, written atomically (see :func:`atomic_write`)."""
     text = json.dumps(data, indent=1, sort_keys=True, allow_nan=True) + "\n"
-    atomic_write(path, lambda handle: handle.write(text.encode()))
+    atomic_write(path, lambda handle: handle.write(text.encode()), durable)
+
+
+def matches_entry(path: Path, entry: dict[str, Any]) -> bool:
+    """Whether the file at ``path`` is the one :func:`file_entry` described."""
+    try:
+        return path.stat().st_size == entry["size"] and sha256_of(path) == entry["sha256"]
+    except OSError:
+        return False
 
 
 def read_json(path: Path) -> Any:

@@ -53,8 +53,8 @@ def _environment() -> jinja2.Environment:
     )
 
 
-def _write(path: Path, text: str) -> None:
-    atomic_write(path, lambda handle: handle.write(text.encode()))
+def _write(path: Path, text: str, durable: bool = True) -> None:
+    atomic_write(path, lambda handle: handle.write(text.encode()), durable)
 
 
 def _num(value: float | None, unit: str = "") -> str:
@@ -206,7 +206,7 @@ def render_run_page(
             generated=_generated(),
         )
     )
-    _write(run_dir / "index.html", html)
+    _write(run_dir / "index.html", html, durable=False)  # rendered again by `qualify report`
 
 
 def _render_run_page_job(args: tuple[str, str, dict[str, Any]]) -> None:
