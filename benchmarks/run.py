@@ -20,7 +20,7 @@ Writes ``bench/results.json`` and prints a table. Measured now:
   must agree with qualify within 1 % on torque tracking or the bench fails.
 - ``batch_rtf_per_core``: 100 Monte Carlo runs of the case study, simulation
   only, on 1 and on 2 worker processes; real-time factor per core;
-  ``worker_memory``: peak memory of a fresh worker after 5 and 20 runs;
+  ``worker_memory``: peak memory of a fresh worker after 5 and 50 logged runs;
   ``length_scaling``: one run of 1, 10 and 100 s.
 - ``campaign_1000_runs_wall_s``: a 1000-run Monte Carlo of the 10 s case study on
   2 workers, Rerun at 1 kHz, signals stored at 1 kHz, results, JUnit and the
@@ -253,7 +253,7 @@ def main() -> None:
     report = report_1000()
     dask = dask_overhead()
     from benchmarks.peers.compare import compare
-    from benchmarks.scaling import batch, length_scaling, worker_memory
+    from benchmarks.scaling import MEMORY_RUNS, batch, length_scaling, worker_memory
 
     batches = [batch(1), batch(2)]
     memory = worker_memory()
@@ -315,7 +315,7 @@ def main() -> None:
         label = f"100 runs on {b['workers']} core(s), sim only [s]"
         print(f"{label:<34} {b['wall_s']:>12.2f}")
         print(f"{'  real-time factor per core':<34} {b['rtf_per_core']:>12.1f}")
-    for runs in (5, 20):
+    for runs in MEMORY_RUNS:
         value = memory[f"peak_rss_after_{runs}_runs_MB"]
         print(f"{f'worker peak memory, {runs} runs [MB]':<34} {value:>12.0f}")
     for length, wall in lengths.items():

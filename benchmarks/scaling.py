@@ -4,14 +4,18 @@
   on 2 worker processes; real-time factor per core;
 - length: one run of 1, 10 and 100 s; wall time should grow linearly;
 - memory: peak resident memory of a fresh worker process after 5 and after
-  20 runs (bounded: it must not grow with the number of runs).
+  50 runs of a logged campaign (simulate, store, log to Rerun, render the
+  page; bounded: it must not grow with the number of runs).
 """
 
 from __future__ import annotations
 
 import multiprocessing
 import resource
+import shutil
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -22,6 +26,7 @@ from qualify.rig import Rig
 from qualify.sim import Scenario, simulate
 
 RUNS = 100
+MEMORY_RUNS = (5, 50)
 DURATION_S = 10.0
 
 
@@ -60,15 +65,37 @@ def batch(workers: int) -> dict[str, float]:
 
 
 def _memory_probe(_: int) -> tuple[float, float]:
-    peaks = [_run(i) for i in range(20)]
-    return peaks[4] / 1024, peaks[-1] / 1024
+    """Peak memory after 5 and after 50 runs of the logged bench campaign, as a worker runs them."""
+    from dataclasses import asdict
+
+    from benchmarks.run import CAMPAIGN_100
+    from qualify.campaign.expand import expand
+    from qualify.campaign.loader import load_campaign
+    from qualify.run.worker import execute_run
+    from qualify.sinks.recording import RecordingOptions
+
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "memory.yaml"
+        path.write_text(CAMPAIGN_100.replace("runs: 100", f"runs: {MEMORY_RUNS[-1]}"))
+        specs = [asdict(spec) for spec in expand(load_campaign(path))]
+        peaks = []
+        for spec in specs:
+            run_dir = Path(tmp) / "runs" / spec["id"]
+            execute_run(spec, str(run_dir), "bench-100", RecordingOptions())
+            shutil.rmtree(run_dir)  # the disk, not the worker, holds a campaign's files
+            peaks.append(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)  # kB on Linux
+    return peaks[MEMORY_RUNS[0] - 1], peaks[-1]
 
 
 def worker_memory() -> dict[str, float]:
-    """Peak resident memory [MB] of a fresh (spawned) worker after 5 and after 20 runs."""
+    """Peak resident memory [MB] of a fresh (spawned) worker running, storing, logging and
+    reporting runs as in a campaign, after 5 and after 50 of them."""
     with multiprocessing.get_context("spawn").Pool(1) as pool:
-        after_5, after_20 = pool.map(_memory_probe, [0])[0]
-    return {"peak_rss_after_5_runs_MB": after_5, "peak_rss_after_20_runs_MB": after_20}
+        first, last = pool.map(_memory_probe, [0])[0]
+    return {
+        f"peak_rss_after_{MEMORY_RUNS[0]}_runs_MB": first,
+        f"peak_rss_after_{MEMORY_RUNS[1]}_runs_MB": last,
+    }
 
 
 def length_scaling() -> dict[str, float]:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -13,7 +14,12 @@ import pytest
 from rerun.chunk import RrdReader
 
 from qualify.cli import main
-from qualify.sinks.recording import logged_groups, mark_extremes
+from qualify.sinks.recording import (
+    RecordingOptions,
+    logged_groups,
+    mark_extremes,
+    write_run_recording,
+)
 
 CAMPAIGN = """\
 campaign: {name: logged}
@@ -160,3 +166,33 @@ def test_view_without_a_recording_is_a_clear_error(tmp_path: Path, capsys) -> No
     capsys.readouterr()
     assert main(["view", str(tmp_path / "out" / "logged")]) == 2
     assert "no Rerun recording" in capsys.readouterr().err
+
+
+def test_a_worker_releases_each_recording_it_writes(campaign_folder: Path, tmp_path: Path) -> None:
+    """Threads and memory of the SDK's streams must not pile up over a campaign's runs."""
+    run = json.loads((campaign_folder / "results.json").read_text())["runs"][0]
+    run_dir = campaign_folder / "runs" / run["id"]
+    signals = pd.read_parquet(run_dir / "signals.parquet")
+    spec = json.loads((run_dir / "spec.json").read_text())
+
+    def write(index: int) -> None:
+        write_run_recording(
+            tmp_path / f"again-{index}" / "recording.rrd",
+            "qualify-logged",
+            {**run, "id": f"again-{index}"},
+            spec,
+            signals,
+            1000.0,
+            RecordingOptions(),
+        )
+
+    def threads() -> int:
+        return len(os.listdir("/proc/self/task"))
+
+    write(0)
+    before = threads()
+    for index in range(1, 6):
+        write(index)
+    assert threads() == before
+    reader = RrdReader(tmp_path / "again-5" / "recording.rrd")
+    assert reader.blueprints() and reader.recordings()[0].recording_id == "again-5"

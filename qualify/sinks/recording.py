@@ -28,7 +28,7 @@ import os
 import subprocess
 import sys
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -37,6 +37,7 @@ import numpy as np
 import pandas as pd
 import rerun as rr
 import rerun.blueprint as rrb
+import rerun_bindings
 
 from qualify.jit import jit
 from qualify.units import DEG_PER_RAD
@@ -258,8 +259,50 @@ def write_run_recording(
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.tmp")
     tmp.unlink(missing_ok=True)
+    with _blueprint_storage(application) as layout:
+        _log_run(tmp, application, layout, record, spec, signals, control_rate_Hz, options)
+    # The SDK keeps a dropped stream (two threads and its buffers, ~4 MB a run
+    # here) until asked to clean up, and a worker writes thousands of recordings.
+    rerun_bindings.flush_and_cleanup_orphaned_recordings()
+    os.replace(tmp, path)
+
+
+@contextlib.contextmanager
+def _blueprint_storage(application: str) -> Iterator[Any]:
+    """The blueprint, logged to an in-memory stream, to save into a recording file.
+
+    What ``rec.save(path, default_blueprint=...)`` does through
+    ``rerun.blueprint.api.create_in_memory_blueprint``, except that the
+    stream is disconnected afterwards: the SDK (0.41) never releases it
+    otherwise, even when asked to clean up orphaned recordings.
+    """
+    native = rerun_bindings.new_blueprint(
+        application_id=application,
+        make_default=False,
+        make_thread_default=False,
+        default_enabled=True,
+    )
+    stream = rr.RecordingStream._from_native(native)
+    stream.set_time("blueprint", sequence=0)
+    blueprint().to_blueprint()._log_to_stream(stream)
+    try:
+        yield stream.memory_recording().storage
+    finally:
+        stream.disconnect()
+
+
+def _log_run(
+    tmp: Path,
+    application: str,
+    layout: Any,
+    record: dict[str, Any],
+    spec: dict[str, Any],
+    signals: pd.DataFrame | None,
+    control_rate_Hz: float,
+    options: RecordingOptions,
+) -> None:
     with rr.RecordingStream(application, recording_id=record["id"]) as rec:
-        rec.save(str(tmp), default_blueprint=blueprint())
+        rerun_bindings.save(path=str(tmp), default_blueprint=layout, recording=rec.to_native())
         rec.send_recording_name(record["id"])
         rec.send_property(
             "run",
@@ -303,7 +346,6 @@ def write_run_recording(
                 f"(limit {c['limit']:.4g}) {c['verdict']}"
             )
             rec.log("/criteria", rr.TextLog(text, level=level))
-    os.replace(tmp, path)
 
 
 def _log_limits(rec: rr.RecordingStream, spec: dict[str, Any], signals: pd.DataFrame) -> None:
