@@ -259,10 +259,11 @@ def write_run_recording(
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.tmp")
     tmp.unlink(missing_ok=True)
-    with _blueprint_storage(application) as layout:
-        _log_run(tmp, application, layout, record, spec, signals, control_rate_Hz, options)
+    rerun_bindings.cleanup_if_forked_child()  # a forked worker forgets its parent's streams
+    _log_run(tmp, application, record, spec, signals, control_rate_Hz, options)
     # The SDK keeps a dropped stream (two threads and its buffers, ~4 MB a run
     # here) until asked to clean up, and a worker writes thousands of recordings.
+    # Every reference to this run's streams is gone with _log_run's frame.
     rerun_bindings.flush_and_cleanup_orphaned_recordings()
     os.replace(tmp, path)
 
@@ -294,14 +295,16 @@ def _blueprint_storage(application: str) -> Iterator[Any]:
 def _log_run(
     tmp: Path,
     application: str,
-    layout: Any,
     record: dict[str, Any],
     spec: dict[str, Any],
     signals: pd.DataFrame | None,
     control_rate_Hz: float,
     options: RecordingOptions,
 ) -> None:
-    with rr.RecordingStream(application, recording_id=record["id"]) as rec:
+    with (
+        _blueprint_storage(application) as layout,
+        rr.RecordingStream(application, recording_id=record["id"]) as rec,
+    ):
         rerun_bindings.save(path=str(tmp), default_blueprint=layout, recording=rec.to_native())
         rec.send_recording_name(record["id"])
         rec.send_property(
