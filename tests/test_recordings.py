@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import subprocess
@@ -196,3 +197,13 @@ def test_a_worker_releases_each_recording_it_writes(campaign_folder: Path, tmp_p
     assert threads() == before
     reader = RrdReader(tmp_path / "again-5" / "recording.rrd")
     assert reader.blueprints() and reader.recordings()[0].recording_id == "again-5"
+
+
+def test_the_campaign_file_is_hashed_as_it_is_written(campaign_folder: Path) -> None:
+    document = json.loads((campaign_folder / "results.json").read_text())
+    entry = document["recording"]
+    path = campaign_folder / entry["file"]
+    assert entry["size"] == path.stat().st_size > 0
+    assert entry["sha256"] == hashlib.sha256(path.read_bytes()).hexdigest()
+    manifest = (campaign_folder / "manifest.html").read_text()
+    assert entry["sha256"] in manifest

@@ -244,10 +244,10 @@ def _execute(
         bar.close()
         runs = [records[i] for i in sorted(records)]
         document = campaign_document(loaded, runs)
+        if campaign_recording is not None:
+            document["recording"] = {"file": f"{name}.rrd", **campaign_recording.finish()}
         write_junit(folder / "junit.xml", name, runs)
         write_results(folder / "results.json", document)
-        render_run_pages(folder, jobs=jobs, missing_only=True)  # workers render theirs
-        if campaign_recording is not None:
-            campaign_recording.finish()
+    render_run_pages(folder, jobs=jobs, missing_only=True)  # the workers rendered theirs
     render_campaign_page(folder)
     return CampaignOutcome(name, folder, document["verdict"], document["counts"], skipped)

@@ -60,6 +60,8 @@ def judge_folder(folder: Path, campaign_file: Path | None = None) -> tuple[list[
                 )
         runs.append(record)
     document = campaign_document(loaded, runs)
+    if previous.get("recording"):  # the campaign's recording is not re-made
+        document["recording"] = previous["recording"]
     write_junit(folder / "junit.xml", loaded.campaign.campaign.name, runs)
     write_results(results_path, document)
     render_campaign_report(folder)

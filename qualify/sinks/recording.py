@@ -23,11 +23,13 @@ point is an exact sample of the full-rate signal.
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import json
 import os
 import subprocess
 import sys
 import tempfile
+import threading
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -383,10 +385,12 @@ class CampaignRecording:
     The runs' files are piped, as they finish, through ``rerun rrd filter``
     (which re-frames the recordings without recompacting them, so it keeps
     up with the runs and little is left to do when the last one ends). Runs
-    are added in the order of ``order`` whatever order they finish in.
-    ``finish`` checks the result and renames it into place, so the campaign
-    file is complete or absent, never partial; leaving the ``with`` block
-    without ``finish`` discards it.
+    are added in the order of ``order`` whatever order they finish in. The
+    filter's output is written by a thread that hashes it on the way, so the
+    manifest need not read the file (gigabytes) again. ``finish`` checks the
+    result and renames it into place, so the campaign file is complete or
+    absent, never partial; leaving the ``with`` block without ``finish``
+    discards it.
     """
 
     def __init__(self, target: Path, order: list[int]) -> None:
@@ -396,12 +400,23 @@ class CampaignRecording:
         self._order = order
         self._next = 0
         self._finished: dict[int, Path | None] = {}
+        self._digest = hashlib.sha256()
+        self._size = 0
         # a file, not a pipe: a full pipe would stall the filter; closed in __exit__
         self._stderr = tempfile.TemporaryFile(mode="w+")  # noqa: SIM115
-        command = [sys.executable, "-m", "rerun_cli", "rrd", "filter", "-o", str(self.tmp)]
+        command = [sys.executable, "-m", "rerun_cli", "rrd", "filter"]  # to standard output
         self.process = subprocess.Popen(
-            command, stdin=subprocess.PIPE, stdout=subprocess.DEVNULL, stderr=self._stderr
+            command, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=self._stderr
         )
+        self._writer = threading.Thread(target=self._write_output, daemon=True)
+        self._writer.start()
+
+    def _write_output(self) -> None:
+        with self.tmp.open("wb") as out:
+            for block in iter(lambda: self.process.stdout.read(1 << 20), b""):
+                out.write(block)
+                self._digest.update(block)
+                self._size += len(block)
 
     def __enter__(self) -> CampaignRecording:
         return self
@@ -410,6 +425,7 @@ class CampaignRecording:
         if self.process.poll() is None:
             self.process.kill()
             self.process.wait()
+        self._writer.join()
         self.tmp.unlink(missing_ok=True)
         self._stderr.close()
 
@@ -425,12 +441,15 @@ class CampaignRecording:
                 except BrokenPipeError:
                     return  # the filter stopped; finish() reports why
 
-    def finish(self) -> None:
-        """Wait for the last recordings to pass; raise if the filter failed."""
+    def finish(self) -> dict[str, Any]:
+        """Wait for the last recordings to pass; the file's size and SHA-256 (raise if the
+        filter failed)."""
         with contextlib.suppress(BrokenPipeError):
             self.process.stdin.close()
         self.process.wait()
-        if self.process.returncode != 0 or not self.tmp.is_file():
+        self._writer.join()
+        if self.process.returncode != 0 or self._size == 0:
             self._stderr.seek(0)
             raise RuntimeError(f"rerun rrd filter failed: {self._stderr.read().strip()[-500:]}")
         os.replace(self.tmp, self.target)
+        return {"size": self._size, "sha256": self._digest.hexdigest()}

@@ -410,6 +410,8 @@ def render_campaign_page(folder: Path) -> Path:
     known = {
         f"runs/{r['id']}/{file}": entry for r in runs for file, entry in r.get("files", {}).items()
     }
+    if document.get("recording"):  # hashed as it was written
+        known[document["recording"]["file"]] = document["recording"]
     manifest = _manifest(folder, known)
     total = sum(f["size"] for f in manifest)
     env = _environment()
