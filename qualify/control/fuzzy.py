@@ -116,8 +116,9 @@ def _memberships(
     decay: float,
     mu: np.ndarray,
     at: int,
-) -> None:
-    """Normalised Gaussian memberships of x into mu[at : at + sets], with one exponential.
+) -> float:
+    """Gaussian memberships of x into mu[at : at + sets], relative to the nearest centre, with
+    one exponential; returns the reciprocal of their sum (the normalisation).
 
     Relative to the nearest centre j* (its membership taken as 1: the
     normalisation divides it out), with d = (x - c_j*) / sigma,
@@ -148,9 +149,7 @@ def _memberships(
         value = value if value > 1e-300 else 0.0
         mu[at + j] = value
         total += value
-    inverse = 1.0 / total
-    for j in range(sets):
-        mu[at + j] *= inverse
+    return 1.0 / total
 
 
 @jit
@@ -170,6 +169,7 @@ def fuzzy_basis(
     ``scratch[memberships_at:]`` holds MAX_INPUTS x MAX_SETS memberships.
     """
     n_inputs = int(layout[layout_at])
+    normalisation = 1.0
     for i in range(MAX_INPUTS):
         at = memberships_at + i * MAX_SETS
         if i >= n_inputs:
@@ -187,7 +187,7 @@ def fuzzy_basis(
         c0, spacing = layout[base + 1], layout[base + 2]
         inverse_spacing, inverse_sigma = layout[base + 4], layout[base + 5]
         ratio, decay = layout[base + 6], layout[base + 7]
-        _memberships(
+        normalisation *= _memberships(
             x, c0, spacing, sets, inverse_spacing, inverse_sigma, ratio, decay, scratch, at
         )
     # rules are ordered with the first input varying fastest
@@ -199,7 +199,7 @@ def fuzzy_basis(
     r = xi_at
     for j3 in range(n3):
         for j2 in range(n2):
-            outer = scratch[second + j2] * scratch[third + j3]
+            outer = scratch[second + j2] * scratch[third + j3] * normalisation
             for j1 in range(n1):
                 scratch[r] = scratch[first + j1] * outer
                 r += 1
