@@ -132,7 +132,7 @@ def logged_campaign(count: int = 100) -> dict[str, float]:
             **split,
             "log_over_simulate": split["log_s"] / split["simulate_s"],
             "recording_bytes_per_simulated_s": statistics.mean(sizes) / DURATION_S,
-            "merged_recording_bytes": (folder / "bench-100.rrd").stat().st_size,
+            "campaign_recording_bytes": (folder / "bench-100.rrd").stat().st_size,
             "report_rerender_s": report_s,
         }
 

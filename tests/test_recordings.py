@@ -1,4 +1,4 @@
-"""Rerun recordings read back: signals against the stored signals, blueprint, ids, merge."""
+"""Rerun recordings read back: signals against the stored signals, blueprint, ids, the campaign file."""
 
 from __future__ import annotations
 
