@@ -77,10 +77,10 @@ def test_every_logged_signal_round_trips_against_the_stored_signals(campaign_fol
         t, rows = logged[entity]
         index = np.round(t / 1e5).astype(int)  # 10 kHz grid
         assert rows.shape == (t.size, len(series)), entity
-        for column, (label, values, factor) in enumerate(series):
-            full = values(signals) * factor
-            assert np.array_equal(rows[:, column], full[index]), label  # bit-exact samples
-            assert full.max() in rows[:, column] and full.min() in rows[:, column], label
+        for column, one in enumerate(series):
+            full = one.values(signals)
+            assert np.array_equal(rows[:, column], full[index]), one.label  # bit-exact samples
+            assert full.max() in rows[:, column] and full.min() in rows[:, column], one.label
             checked += 1
         # about 1 kHz: the series' extremes mostly fall on the same samples
         assert 0.9 * 1000 * 0.6 <= t.size <= 1.5 * 1000 * 0.6 + 2, entity

@@ -30,10 +30,10 @@ import subprocess
 import sys
 import tempfile
 import threading
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import pandas as pd
@@ -46,16 +46,22 @@ from qualify.units import DEG_PER_RAD
 
 RECORDING_FILE = "recording.rrd"
 
-# label (with unit), the full-rate values in SI, the factor to the unit shown (> 0)
-Series = tuple[str, Callable[[pd.DataFrame], np.ndarray], float]
 
+class Series(NamedTuple):
+    """One logged series: its label (with unit), the signal column it shows (minus another
+    column for an error), and the factor from SI to the unit shown (> 0)."""
 
-def _column(name: str) -> Callable[[pd.DataFrame], np.ndarray]:
-    return lambda signals: signals[name].to_numpy()
+    label: str
+    column: str
+    minus: str | None = None
+    factor: float = 1.0
 
-
-def _difference(name: str, minus: str) -> Callable[[pd.DataFrame], np.ndarray]:
-    return lambda signals: signals[name].to_numpy() - signals[minus].to_numpy()
+    def values(self, signals: pd.DataFrame) -> np.ndarray:
+        """The full-rate values in the unit shown."""
+        values = signals[self.column].to_numpy()
+        if self.minus is not None:
+            values = values - signals[self.minus].to_numpy()
+        return values * self.factor
 
 
 # Series plotted together share an entity (one time column, one row per sample
@@ -63,42 +69,42 @@ def _difference(name: str, minus: str) -> Callable[[pd.DataFrame], np.ndarray]:
 # recordings are most of its output. The controller's diagnostics join /controller.
 GROUPS: dict[str, tuple[Series, ...]] = {
     "/torque": (
-        ("T_r [Nm]", _column("torque_ref_Nm"), 1.0),
-        ("T_L [Nm]", _column("torque_load_Nm"), 1.0),
-        ("T_L measured [Nm]", _column("torque_meas_Nm"), 1.0),
+        Series("T_r [Nm]", "torque_ref_Nm"),
+        Series("T_L [Nm]", "torque_load_Nm"),
+        Series("T_L measured [Nm]", "torque_meas_Nm"),
     ),
-    "/torque/error": (("T_L - T_r [Nm]", _difference("torque_load_Nm", "torque_ref_Nm"), 1.0),),
+    "/torque/error": (Series("T_L - T_r [Nm]", "torque_load_Nm", "torque_ref_Nm"),),
     "/actuator": (
-        ("theta_cmd [deg]", _column("theta_cmd_rad"), DEG_PER_RAD),
-        ("theta_a [deg]", _column("theta_a_rad"), DEG_PER_RAD),
+        Series("theta_cmd [deg]", "theta_cmd_rad", factor=DEG_PER_RAD),
+        Series("theta_a [deg]", "theta_a_rad", factor=DEG_PER_RAD),
     ),
     "/actuator/error": (
-        ("theta_a - theta_cmd [deg]", _difference("theta_a_rad", "theta_cmd_rad"), DEG_PER_RAD),
+        Series("theta_a - theta_cmd [deg]", "theta_a_rad", "theta_cmd_rad", DEG_PER_RAD),
     ),
     "/actuator/drive": (
-        ("omega_a [deg/s]", _column("omega_a_rad_s"), DEG_PER_RAD),
-        ("i_a [A]", _column("i_a_A"), 1.0),
-        ("v_a [V]", _column("v_a_V"), 1.0),
+        Series("omega_a [deg/s]", "omega_a_rad_s", factor=DEG_PER_RAD),
+        Series("i_a [A]", "i_a_A"),
+        Series("v_a [V]", "v_a_V"),
     ),
     "/loading_motor": (
-        ("theta_m [deg]", _column("theta_m_rad"), DEG_PER_RAD),
-        ("omega_m [rad/s]", _column("omega_m_rad_s"), 1.0),
-        ("i_q [A]", _column("i_q_A"), 1.0),
-        ("i_d [A]", _column("i_d_A"), 1.0),
-        ("v_q [V]", _column("v_q_V"), 1.0),
+        Series("theta_m [deg]", "theta_m_rad", factor=DEG_PER_RAD),
+        Series("omega_m [rad/s]", "omega_m_rad_s"),
+        Series("i_q [A]", "i_q_A"),
+        Series("i_d [A]", "i_d_A"),
+        Series("v_q [V]", "v_q_V"),
     ),
     "/friction": (
-        ("T_f [Nm]", _column("friction_Nm"), 1.0),
-        ("z [rad]", _column("bristle_z_rad"), 1.0),
+        Series("T_f [Nm]", "friction_Nm"),
+        Series("z [rad]", "bristle_z_rad"),
     ),
-    "/controller": (("u [V]", _column("u_V"), 1.0),),
+    "/controller": (Series("u [V]", "u_V"),),
 }
 
 
 def logged_groups(columns: list[str]) -> dict[str, tuple[Series, ...]]:
     """The entities of a recording and their series, given the signal table's columns."""
     diagnostics = tuple(
-        (c.removeprefix("ctrl_"), _column(c), 1.0) for c in columns if c.startswith("ctrl_")
+        Series(c.removeprefix("ctrl_"), c) for c in columns if c.startswith("ctrl_")
     )
     return {**GROUPS, "/controller": GROUPS["/controller"] + diagnostics}
 
@@ -155,6 +161,40 @@ def minmax_indices(values: np.ndarray, bucket: int) -> np.ndarray:
     return np.flatnonzero(logged)
 
 
+@jit
+def entity_rows(
+    table: np.ndarray,
+    columns: np.ndarray,
+    minus: np.ndarray,
+    factors: np.ndarray,
+    bucket: int,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Samples kept for an entity and its values there: (indices, rows x series).
+
+    Series s is ``(table[columns[s]] - table[minus[s]]) * factors[s]`` (no
+    subtraction where ``minus[s] < 0``); the kept samples are the union of
+    every series' bucket minima and maxima (:func:`mark_extremes`), found
+    before scaling, which a positive factor does not move.
+    """
+    n = table.shape[1]
+    count = columns.shape[0]
+    logged = np.zeros(n, dtype=np.bool_)
+    series = np.empty((count, n))
+    for s in range(count):
+        if minus[s] >= 0:
+            for i in range(n):
+                series[s, i] = table[columns[s], i] - table[minus[s], i]
+        else:
+            series[s] = table[columns[s]]
+        mark_extremes(series[s], bucket, logged)
+    keep = np.flatnonzero(logged)
+    shown = np.empty((keep.size, count))
+    for j in range(keep.size):
+        for s in range(count):
+            shown[j, s] = series[s, keep[j]] * factors[s]
+    return keep, shown
+
+
 def blueprint() -> rrb.Blueprint:
     """The layout a reviewer starts from: tracking, errors against limits, internals."""
     return rrb.Blueprint(
@@ -200,19 +240,23 @@ def _send(
     entity: str,
     series: tuple[Series, ...],
     signals: pd.DataFrame,
+    table: np.ndarray,
     t_ns: np.ndarray,
     bucket: int,
 ) -> None:
-    """Log an entity's series at the union of their buckets' extremes."""
-    columns = [values(signals) for _, values, _ in series]
-    logged = np.zeros(t_ns.size, dtype=bool)
-    for values in columns:  # a positive factor keeps the extremes where they are
-        mark_extremes(values, bucket, logged)
-    keep = np.flatnonzero(logged)
-    shown = np.column_stack(
-        [v[keep] * factor for v, (_, _, factor) in zip(columns, series, strict=True)]
+    """Log an entity's series at the union of their buckets' extremes.
+
+    ``table`` is the signal table as signals x samples.
+    """
+    index = {name: i for i, name in enumerate(signals.columns)}
+    keep, shown = entity_rows(
+        table,
+        np.array([index[s.column] for s in series]),
+        np.array([index[s.minus] if s.minus is not None else -1 for s in series]),
+        np.array([s.factor for s in series]),
+        bucket,
     )
-    rec.log(entity, rr.SeriesLines(names=[label for label, _, _ in series]), static=True)
+    rec.log(entity, rr.SeriesLines(names=[s.label for s in series]), static=True)
     rec.send_columns(
         entity,
         indexes=[rr.TimeColumn("time", duration=t_ns[keep].astype("timedelta64[ns]"))],
@@ -337,8 +381,9 @@ def _log_run(
         if signals is not None:
             t_ns = np.round(signals.time_s.to_numpy() * 1e9).astype(np.int64)
             bucket = max(1, round(2 * control_rate_Hz / options.rate_Hz))
+            table = np.ascontiguousarray(signals.to_numpy().T)  # the kernel's buffer: no copy
             for entity, series in logged_groups(list(signals.columns)).items():
-                _send(rec, entity, series, signals, t_ns, bucket)
+                _send(rec, entity, series, signals, table, t_ns, bucket)
             _log_limits(rec, spec, signals)
         for c in record.get("criteria", []):
             if c.get("time_s") is None:
