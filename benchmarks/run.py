@@ -21,7 +21,7 @@ Writes ``bench/results.json`` and prints a table. Measured now:
 - ``batch_rtf_per_core``: 100 Monte Carlo runs of the case study, simulation
   only, on 1 and on 2 worker processes; real-time factor per core;
   ``worker_memory``: peak memory of a fresh worker after 5 and 50 logged runs;
-  ``length_scaling``: one run of 1, 10 and 100 s.
+  ``length_scaling``: one run of 1, 10 and 100 s (best of three; ``*_first``: the first).
 - ``campaign_1000_runs_wall_s``: a 1000-run Monte Carlo of the 10 s case study on
   2 workers, Rerun at 1 kHz, signals stored at 1 kHz, results, JUnit and the
   full HTML report, end to end, with the time split (about 6 GB of output).
@@ -319,7 +319,9 @@ def main() -> None:
         value = memory[f"peak_rss_after_{runs}_runs_MB"]
         print(f"{f'worker peak memory, {runs} runs [MB]':<34} {value:>12.0f}")
     for length, wall in lengths.items():
-        print(f"{'one run of ' + length.replace('_', ' ') + ' [s]':<34} {wall:>12.3f}")
+        label = "one run of " + length.removesuffix("_first").replace("_", " ")
+        label += ", first [s]" if length.endswith("_first") else " [s]"
+        print(f"{label:<34} {wall:>12.3f}")
     print()
     print(f"{'reference loop (10 s)':<38} {'wall [s]':>9} {'x slower':>9} {'agreement':>10}")
     for name, row in peers.items():

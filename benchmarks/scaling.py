@@ -2,7 +2,8 @@
 
 - batch: 100 Monte Carlo runs of the 10 s case study (K_s dispersed) on 1 and
   on 2 worker processes; real-time factor per core;
-- length: one run of 1, 10 and 100 s; wall time should grow linearly;
+- length: one run of 1, 10 and 100 s (best of three, and the first); wall time should
+  grow linearly;
 - memory: peak resident memory of a fresh worker process after 5 and after
   50 runs of a logged campaign (simulate, store, log to Rerun, render the
   page; bounded: it must not grow with the number of runs).
@@ -99,16 +100,18 @@ def worker_memory() -> dict[str, float]:
 
 
 def length_scaling() -> dict[str, float]:
-    """Wall time of one run against its simulated length."""
+    """Wall time of one run against its simulated length: the best of three runs, and the
+    first run of each length in this process (which also pays for first-touch memory)."""
     out = {}
     for duration in (1.0, 10.0, 100.0):
         scenario = Scenario(
             duration_s=duration, profile=ManoeuvreProfile(), load=ProportionalLoad()
         )
-        simulate(
-            Rig(), AdaptiveFuzzySlidingMode(), Scenario(duration_s=0.01, profile=ManoeuvreProfile())
-        )
-        start = time.perf_counter()
-        simulate(Rig(), AdaptiveFuzzySlidingMode(), scenario)
-        out[f"{duration:g}_s"] = time.perf_counter() - start
+        walls = []
+        for _ in range(3):
+            start = time.perf_counter()
+            simulate(Rig(), AdaptiveFuzzySlidingMode(), scenario)
+            walls.append(time.perf_counter() - start)
+        out[f"{duration:g}_s"] = min(walls)
+        out[f"{duration:g}_s_first"] = walls[0]
     return out
