@@ -130,6 +130,12 @@ def _run(args: argparse.Namespace) -> int:
         elapsed = time.perf_counter() - start
         verdict = outcome.verdict.upper()
         print(f"{outcome.name}: {verdict} ({tally}; {elapsed:.1f} s) -> {outcome.folder}")
+        if outcome.recording_error:
+            print(
+                f"qualify: warning: {outcome.name}: no campaign recording: "
+                f"{outcome.recording_error}",
+                file=sys.stderr,
+            )
         if outcome.verdict != "pass":
             status = EXIT_FAIL
     from qualify.sinks.report import render_index

@@ -201,3 +201,25 @@ def test_rig_characterisation_campaign_matches_the_analytic_transfer_function(
         if c["metric"] == "rig_gain_error_pct"
     )
     assert worst < 0.01  # % : agreement far inside the 0.5 % requirement
+
+
+def test_a_failed_campaign_recording_leaves_the_results(
+    tmp_path: Path, capsys, monkeypatch
+) -> None:
+    from qualify.sinks.recording import CampaignRecording
+
+    def fail(self: CampaignRecording) -> dict:
+        raise RuntimeError("rerun rrd filter failed: disk full")
+
+    monkeypatch.setattr(CampaignRecording, "finish", fail)
+    campaign = write_small(tmp_path, runs=1, duration=0.3)
+    status = main(["run", str(campaign), "--out", str(tmp_path / "out"), "--jobs", "1"])
+    folder = tmp_path / "out" / "small"
+    document = json.loads((folder / "results.json").read_text())
+    assert status in (0, 1) and len(document["runs"]) == 2
+    assert document["recording_error"] == "rerun rrd filter failed: disk full"
+    assert (folder / "junit.xml").is_file() and (folder / "index.html").is_file()
+    assert not (folder / "small.rrd").exists() and not list(folder.glob(".small.rrd*"))
+    assert "warning: small: no campaign recording: rerun rrd filter failed" in (
+        capsys.readouterr().err
+    )

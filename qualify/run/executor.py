@@ -50,6 +50,7 @@ class CampaignOutcome:
     verdict: str
     counts: dict[str, int]
     skipped: int
+    recording_error: str | None = None  # the campaign's .rrd could not be written
 
 
 def _prepare_folder(folder: Path, resume: bool) -> None:
@@ -245,9 +246,19 @@ def _execute(
         runs = [records[i] for i in sorted(records)]
         document = campaign_document(loaded, runs)
         if campaign_recording is not None:
-            document["recording"] = {"file": f"{name}.rrd", **campaign_recording.finish()}
+            try:
+                document["recording"] = {"file": f"{name}.rrd", **campaign_recording.finish()}
+            except RuntimeError as exc:  # the runs, results and report stand without it
+                document["recording_error"] = str(exc)
         write_junit(folder / "junit.xml", name, runs)
         write_results(folder / "results.json", document)
     render_run_pages(folder, jobs=jobs, missing_only=True)  # the workers rendered theirs
     render_campaign_page(folder)
-    return CampaignOutcome(name, folder, document["verdict"], document["counts"], skipped)
+    return CampaignOutcome(
+        name,
+        folder,
+        document["verdict"],
+        document["counts"],
+        skipped,
+        document.get("recording_error"),
+    )

@@ -26,6 +26,7 @@ import contextlib
 import hashlib
 import json
 import os
+import signal
 import subprocess
 import sys
 import tempfile
@@ -450,8 +451,14 @@ class CampaignRecording:
         # a file, not a pipe: a full pipe would stall the filter; closed in __exit__
         self._stderr = tempfile.TemporaryFile(mode="w+")  # noqa: SIM115
         command = [sys.executable, "-m", "rerun_cli", "rrd", "filter"]  # to standard output
+        # its own process group: rerun_cli runs the rerun binary as a child, and an
+        # abandoned filter must stop with it (see __exit__)
         self.process = subprocess.Popen(
-            command, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=self._stderr
+            command,
+            stdin=subprocess.PIPE,
+            stdout=subprocess.PIPE,
+            stderr=self._stderr,
+            start_new_session=True,
         )
         self._writer = threading.Thread(target=self._write_output, daemon=True)
         self._writer.start()
@@ -468,8 +475,10 @@ class CampaignRecording:
 
     def __exit__(self, *_: object) -> None:
         if self.process.poll() is None:
-            self.process.kill()
+            os.killpg(self.process.pid, signal.SIGKILL)
             self.process.wait()
+        with contextlib.suppress(OSError):
+            self.process.stdin.close()
         self._writer.join()
         self.tmp.unlink(missing_ok=True)
         self._stderr.close()
