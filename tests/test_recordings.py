@@ -207,3 +207,19 @@ def test_the_campaign_file_is_hashed_as_it_is_written(campaign_folder: Path) -> 
     assert entry["sha256"] == hashlib.sha256(path.read_bytes()).hexdigest()
     manifest = (campaign_folder / "manifest.html").read_text()
     assert entry["sha256"] in manifest
+
+
+def test_workers_forked_while_this_process_holds_a_stream_still_record(tmp_path: Path) -> None:
+    import rerun as rr
+
+    with rr.RecordingStream("someone-else", recording_id="live") as live:
+        live.save(str(tmp_path / "live.rrd"))
+        live.log("/x", rr.TextLog("kept open while the campaign runs"))
+        (tmp_path / "logged.yaml").write_text(CAMPAIGN)
+        main(["run", str(tmp_path / "logged.yaml"), "--out", str(tmp_path / "out"), "--jobs", "2"])
+    folder = tmp_path / "out" / "logged"
+    runs = json.loads((folder / "results.json").read_text())["runs"]
+    assert all("recording_error" not in r for r in runs)
+    assert sorted(e.recording_id for e in RrdReader(folder / "logged.rrd").recordings()) == sorted(
+        r["id"] for r in runs
+    )

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import multiprocessing
 import shutil
+from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from contextlib import ExitStack
 from dataclasses import asdict, dataclass
@@ -34,6 +35,7 @@ from qualify.sinks.recording import (
     CampaignRecording,
     RecordingOptions,
     logging_disabled_by_environment,
+    release_finished_recordings,
 )
 from qualify.sinks.report import render_campaign_page, render_run_pages
 from qualify.sinks.results import provenance, write_results
@@ -127,6 +129,36 @@ def campaign_document(loaded: LoadedCampaign, runs: list[dict[str, Any]]) -> dic
         "statistics": statistics,
         "runs": runs,
     }
+
+
+def _run_all(
+    work: list[tuple[dict[str, Any], str]],
+    campaign: str,
+    recording: RecordingOptions,
+    collect: Callable[[dict[str, Any]], None],
+    jobs: int,
+    executor: str,
+    client: Any,
+) -> None:
+    """Execute every (spec, run folder) and ``collect`` each record as it finishes."""
+    if executor == "dask" and work:
+        from qualify.run.dask_executor import run_on_dask
+
+        run_on_dask(client, work, campaign, recording, collect)
+    elif jobs <= 1 or len(work) <= 1:
+        for spec, run_dir in work:
+            collect(execute_run(spec, run_dir, campaign, recording))
+    else:
+        warm_up()
+        release_finished_recordings()  # workers must not inherit streams of this process
+        context = multiprocessing.get_context("fork")  # workers inherit the compiled kernel
+        with ProcessPoolExecutor(max_workers=jobs, mp_context=context) as pool:
+            futures = [
+                pool.submit(execute_run, spec, run_dir, campaign, recording)
+                for spec, run_dir in work
+            ]
+            for future in as_completed(futures):
+                collect(future.result())
 
 
 def _recording_of(folder: Path, record: dict[str, Any]) -> Path | None:
@@ -225,23 +257,7 @@ def _execute(
                 campaign_recording.add(record["index"], _recording_of(folder, record))
 
         work = [(asdict(spec), str(folder / "runs" / spec.id)) for spec in pending]
-        if executor == "dask" and work:
-            from qualify.run.dask_executor import run_on_dask
-
-            run_on_dask(client, work, name, recording, collect)
-        elif jobs <= 1 or len(work) <= 1:
-            for spec, run_dir in work:
-                collect(execute_run(spec, run_dir, name, recording))
-        else:
-            warm_up()
-            context = multiprocessing.get_context("fork")  # workers inherit the compiled kernel
-            with ProcessPoolExecutor(max_workers=jobs, mp_context=context) as pool:
-                futures = [
-                    pool.submit(execute_run, spec, run_dir, name, recording)
-                    for spec, run_dir in work
-                ]
-                for future in as_completed(futures):
-                    collect(future.result())
+        _run_all(work, name, recording, collect, jobs, executor, client)
         bar.close()
         runs = [records[i] for i in sorted(records)]
         document = campaign_document(loaded, runs)

@@ -310,9 +310,18 @@ def write_run_recording(
     _log_run(tmp, application, record, spec, signals, control_rate_Hz, options)
     # The SDK keeps a dropped stream (two threads and its buffers, ~4 MB a run
     # here) until asked to clean up, and a worker writes thousands of recordings.
-    # Every reference to this run's streams is gone with _log_run's frame.
-    rerun_bindings.flush_and_cleanup_orphaned_recordings()
+    # Every reference to this run's streams is gone with _log_run's frame. A
+    # worker forked from a process that still holds a live stream cannot flush
+    # that one, and the clean-up then fails; this run's file is complete anyway.
+    with contextlib.suppress(RuntimeError):
+        rerun_bindings.flush_and_cleanup_orphaned_recordings()
     os.replace(tmp, path)
+
+
+def release_finished_recordings() -> None:
+    """Drop the SDK's finished streams in this process, e.g. before forking workers (a forked
+    worker cannot flush a stream it inherited, and its clean-up would then fail)."""
+    rerun_bindings.flush_and_cleanup_orphaned_recordings()
 
 
 @contextlib.contextmanager
