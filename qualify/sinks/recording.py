@@ -240,20 +240,19 @@ def _send(
     rec: rr.RecordingStream,
     entity: str,
     series: tuple[Series, ...],
-    signals: pd.DataFrame,
     table: np.ndarray,
+    rows: dict[str, int],
     t_ns: np.ndarray,
     bucket: int,
 ) -> None:
     """Log an entity's series at the union of their buckets' extremes.
 
-    ``table`` is the signal table as signals x samples.
+    ``table`` is the signal table as signals x samples, ``rows`` its row of each column.
     """
-    index = {name: i for i, name in enumerate(signals.columns)}
     keep, shown = entity_rows(
         table,
-        np.array([index[s.column] for s in series]),
-        np.array([index[s.minus] if s.minus is not None else -1 for s in series]),
+        np.array([rows[s.column] for s in series]),
+        np.array([rows[s.minus] if s.minus is not None else -1 for s in series]),
         np.array([s.factor for s in series]),
         bucket,
     )
@@ -307,14 +306,20 @@ def write_run_recording(
     tmp = path.with_name(f".{path.name}.tmp")
     tmp.unlink(missing_ok=True)
     rerun_bindings.cleanup_if_forked_child()  # a forked worker forgets its parent's streams
-    _log_run(tmp, application, record, spec, signals, control_rate_Hz, options)
+    with (
+        _blueprint_storage(application) as layout,
+        rr.RecordingStream(application, recording_id=record["id"]) as rec,
+    ):
+        rerun_bindings.save(path=str(tmp), default_blueprint=layout, recording=rec.to_native())
+        _log_contents(rec, record, spec, signals, control_rate_Hz, options)
     # The SDK keeps a dropped stream (two threads and its buffers, ~4 MB a run
-    # here) until asked to clean up, and a worker writes thousands of recordings.
-    # Every reference to this run's streams is gone with _log_run's frame. A
-    # worker forked from a process that still holds a live stream cannot flush
-    # that one, and the clean-up then fails; this run's file is complete anyway.
+    # here) until asked to clean up, and cleans up only streams nobody
+    # references; a worker writes thousands of recordings. A worker forked from
+    # a process that still holds a live stream cannot flush that one, and the
+    # clean-up then fails; this run's file is complete anyway.
+    del layout, rec
     with contextlib.suppress(RuntimeError):
-        rerun_bindings.flush_and_cleanup_orphaned_recordings()
+        release_finished_recordings()
     os.replace(tmp, path)
 
 
@@ -348,64 +353,60 @@ def _blueprint_storage(application: str) -> Iterator[Any]:
         stream.disconnect()
 
 
-def _log_run(
-    tmp: Path,
-    application: str,
+def _log_contents(
+    rec: rr.RecordingStream,
     record: dict[str, Any],
     spec: dict[str, Any],
     signals: pd.DataFrame | None,
     control_rate_Hz: float,
     options: RecordingOptions,
 ) -> None:
-    with (
-        _blueprint_storage(application) as layout,
-        rr.RecordingStream(application, recording_id=record["id"]) as rec,
-    ):
-        rerun_bindings.save(path=str(tmp), default_blueprint=layout, recording=rec.to_native())
-        rec.send_recording_name(record["id"])
+    """Everything one run's recording holds, logged to ``rec``."""
+    rec.send_recording_name(record["id"])
+    rec.send_property(
+        "run",
+        rr.AnyValues(id=[record["id"]], seed=[record["seed"]], verdict=[record["verdict"]]),
+    )
+    if record.get("criteria"):
+        criteria = record["criteria"]
         rec.send_property(
-            "run",
-            rr.AnyValues(id=[record["id"]], seed=[record["seed"]], verdict=[record["verdict"]]),
+            "criteria",
+            rr.AnyValues(
+                id=[c["id"] for c in criteria],
+                value=[np.nan if c["value"] is None else c["value"] for c in criteria],
+                limit=[c["limit"] for c in criteria],
+                verdict=[c["verdict"] for c in criteria],
+            ),
         )
-        if record.get("criteria"):
-            criteria = record["criteria"]
-            rec.send_property(
-                "criteria",
-                rr.AnyValues(
-                    id=[c["id"] for c in criteria],
-                    value=[np.nan if c["value"] is None else c["value"] for c in criteria],
-                    limit=[c["limit"] for c in criteria],
-                    verdict=[c["verdict"] for c in criteria],
-                ),
-            )
-        rec.log(
-            "/meta/run",
-            rr.TextDocument(_run_document(record), media_type="text/markdown"),
-            static=True,
+    rec.log(
+        "/meta/run",
+        rr.TextDocument(_run_document(record), media_type="text/markdown"),
+        static=True,
+    )
+    rec.log(
+        "/meta/specification",
+        rr.TextDocument(json.dumps(spec, indent=1, sort_keys=True, default=str)),
+        static=True,
+    )
+    if signals is not None:
+        t_ns = np.round(signals.time_s.to_numpy() * 1e9).astype(np.int64)
+        bucket = max(1, round(2 * control_rate_Hz / options.rate_Hz))
+        table = np.ascontiguousarray(signals.to_numpy().T)  # the kernel's buffer: no copy
+        rows = {name: i for i, name in enumerate(signals.columns)}
+        for entity, series in logged_groups(list(signals.columns)).items():
+            _send(rec, entity, series, table, rows, t_ns, bucket)
+        _log_limits(rec, spec, signals)
+    for c in record.get("criteria", []):
+        if c.get("time_s") is None:
+            continue
+        rec.set_time("time", duration=np.timedelta64(round(c["time_s"] * 1e9), "ns"))
+        level = rr.TextLogLevel.ERROR if c["verdict"] != "pass" else rr.TextLogLevel.INFO
+        value = "n/a" if c["value"] is None else f"{c['value']:.4g}"
+        text = (
+            f"{c['id']} worst: {c['metric']} = {value} {c['unit']} "
+            f"(limit {c['limit']:.4g}) {c['verdict']}"
         )
-        rec.log(
-            "/meta/specification",
-            rr.TextDocument(json.dumps(spec, indent=1, sort_keys=True, default=str)),
-            static=True,
-        )
-        if signals is not None:
-            t_ns = np.round(signals.time_s.to_numpy() * 1e9).astype(np.int64)
-            bucket = max(1, round(2 * control_rate_Hz / options.rate_Hz))
-            table = np.ascontiguousarray(signals.to_numpy().T)  # the kernel's buffer: no copy
-            for entity, series in logged_groups(list(signals.columns)).items():
-                _send(rec, entity, series, signals, table, t_ns, bucket)
-            _log_limits(rec, spec, signals)
-        for c in record.get("criteria", []):
-            if c.get("time_s") is None:
-                continue
-            rec.set_time("time", duration=np.timedelta64(round(c["time_s"] * 1e9), "ns"))
-            level = rr.TextLogLevel.ERROR if c["verdict"] != "pass" else rr.TextLogLevel.INFO
-            value = "n/a" if c["value"] is None else f"{c['value']:.4g}"
-            text = (
-                f"{c['id']} worst: {c['metric']} = {value} {c['unit']} "
-                f"(limit {c['limit']:.4g}) {c['verdict']}"
-            )
-            rec.log("/criteria", rr.TextLog(text, level=level))
+        rec.log("/criteria", rr.TextLog(text, level=level))
 
 
 def _log_limits(rec: rr.RecordingStream, spec: dict[str, Any], signals: pd.DataFrame) -> None:
