@@ -98,6 +98,19 @@ def test_minmax_decimation_keeps_each_buckets_extremes() -> None:
         assert start + np.argmin(bucket) in keep and start + np.argmax(bucket) in keep
 
 
+@pytest.mark.parametrize("size", [1, 79, 80, 1001, 10_007])
+def test_minmax_decimation_keeps_exactly_the_first_extremes(size: int) -> None:
+    # quantised noise: many ties, which must resolve to the first sample like numpy's argmin
+    values = np.round(np.random.default_rng(size).normal(size=size) * 3) / 3
+    logged = np.zeros(size, dtype=bool)
+    mark_extremes(values, 20, logged)
+    expected = set()
+    for start in range(0, size, 20):
+        bucket = values[start : start + 20]
+        expected |= {start + int(np.argmin(bucket)), start + int(np.argmax(bucket))}
+    assert set(np.flatnonzero(logged)) == expected
+
+
 def test_recordings_carry_ids_properties_blueprint_and_markers(campaign_folder: Path) -> None:
     document = json.loads((campaign_folder / "results.json").read_text())
     reader = RrdReader(campaign_folder / "logged.rrd")

@@ -23,6 +23,8 @@ point is an exact sample of the full-rate signal.
 from __future__ import annotations
 
 import contextlib
+import fcntl
+import functools
 import hashlib
 import json
 import os
@@ -136,23 +138,60 @@ def logging_disabled_by_environment() -> bool:
 
 
 @jit
+def _mark_bucket(values: np.ndarray, start: int, stop: int, logged: np.ndarray) -> None:
+    """Set ``logged`` at the minimum and the maximum of ``values[start:stop]`` (first ones)."""
+    lowest = highest = start
+    low = high = values[start]
+    for i in range(start + 1, stop):
+        value = values[i]
+        if value < low:
+            lowest, low = i, value
+        if value > high:
+            highest, high = i, value
+    logged[lowest] = True
+    logged[highest] = True
+
+
+LANES = 4  # buckets scanned side by side: independent comparisons the CPU overlaps
+
+
+@jit
 def mark_extremes(values: np.ndarray, bucket: int, logged: np.ndarray) -> None:
-    """Set ``logged`` at each bucket's minimum and maximum (everywhere if bucket <= 2)."""
+    """Set ``logged`` at each bucket's minimum and maximum (everywhere if bucket <= 2).
+
+    Ties keep the first sample. Buckets are scanned ``LANES`` at a time (each
+    the same comparisons as :func:`_mark_bucket`): one bucket's comparisons
+    form a chain of dependent steps, several buckets' chains run in parallel
+    (2x faster on 10 kHz signals).
+    """
     n = values.size
     if bucket <= 2:
         logged[:] = True
         return
-    for start in range(0, n, bucket):
-        lowest = highest = start
-        low = high = values[start]
-        for i in range(start + 1, min(start + bucket, n)):
-            value = values[i]
-            if value < low:
-                lowest, low = i, value
-            if value > high:
-                highest, high = i, value
-        logged[lowest] = True
-        logged[highest] = True
+    groups = n // (bucket * LANES)
+    low = np.empty(LANES)
+    high = np.empty(LANES)
+    lowest = np.empty(LANES, np.int64)
+    highest = np.empty(LANES, np.int64)
+    for group in range(groups):
+        first = group * bucket * LANES
+        for lane in range(LANES):
+            start = first + lane * bucket
+            low[lane] = high[lane] = values[start]
+            lowest[lane] = highest[lane] = start
+        for offset in range(1, bucket):
+            for lane in range(LANES):
+                i = first + lane * bucket + offset
+                value = values[i]
+                if value < low[lane]:
+                    low[lane], lowest[lane] = value, i
+                if value > high[lane]:
+                    high[lane], highest[lane] = value, i
+        for lane in range(LANES):
+            logged[lowest[lane]] = True
+            logged[highest[lane]] = True
+    for start in range(groups * bucket * LANES, n, bucket):
+        _mark_bucket(values, start, min(start + bucket, n), logged)
 
 
 def minmax_indices(values: np.ndarray, bucket: int) -> np.ndarray:
@@ -180,19 +219,22 @@ def entity_rows(
     n = table.shape[1]
     count = columns.shape[0]
     logged = np.zeros(n, dtype=np.bool_)
-    series = np.empty((count, n))
+    difference = np.empty(n)
     for s in range(count):
         if minus[s] >= 0:
             for i in range(n):
-                series[s, i] = table[columns[s], i] - table[minus[s], i]
+                difference[i] = table[columns[s], i] - table[minus[s], i]
+            mark_extremes(difference, bucket, logged)
         else:
-            series[s] = table[columns[s]]
-        mark_extremes(series[s], bucket, logged)
+            mark_extremes(table[columns[s]], bucket, logged)
     keep = np.flatnonzero(logged)
     shown = np.empty((keep.size, count))
-    for j in range(keep.size):
-        for s in range(count):
-            shown[j, s] = series[s, keep[j]] * factors[s]
+    for s in range(count):
+        for j in range(keep.size):
+            value = table[columns[s], keep[j]]
+            if minus[s] >= 0:
+                value = value - table[minus[s], keep[j]]
+            shown[j, s] = value * factors[s]
     return keep, shown
 
 
@@ -329,6 +371,25 @@ def release_finished_recordings() -> None:
     rerun_bindings.flush_and_cleanup_orphaned_recordings()
 
 
+class _LoggedCalls:
+    """Stands in for a stream and keeps the calls logged to it, to replay them on real ones."""
+
+    def __init__(self) -> None:
+        self.calls: list[tuple[tuple[Any, ...], dict[str, Any]]] = []
+
+    def log(self, *args: Any, **kwargs: Any) -> None:
+        self.calls.append((args, kwargs))
+
+
+@functools.cache
+def _blueprint_calls() -> tuple[tuple[tuple[Any, ...], dict[str, Any]], ...]:
+    """The blueprint's log calls, built once a process: building its archetypes in Python
+    took ~6 ms, as long as the rest of a recording's fixed costs."""
+    stream = _LoggedCalls()
+    blueprint()._log_to_stream(stream)  # only ever calls stream.log(...)
+    return tuple(stream.calls)
+
+
 @contextlib.contextmanager
 def _blueprint_storage(application: str) -> Iterator[Any]:
     """The blueprint, logged to an in-memory stream, to save into a recording file.
@@ -336,7 +397,8 @@ def _blueprint_storage(application: str) -> Iterator[Any]:
     What ``rec.save(path, default_blueprint=...)`` does through
     ``rerun.blueprint.api.create_in_memory_blueprint``, except that the
     stream is disconnected afterwards: the SDK (0.41) never releases it
-    otherwise, even when asked to clean up orphaned recordings.
+    otherwise, even when asked to clean up orphaned recordings. Saving drains
+    the storage, so each file gets a new one.
     """
     native = rerun_bindings.new_blueprint(
         application_id=application,
@@ -346,7 +408,8 @@ def _blueprint_storage(application: str) -> Iterator[Any]:
     )
     stream = rr.RecordingStream._from_native(native)
     stream.set_time("blueprint", sequence=0)
-    blueprint().to_blueprint()._log_to_stream(stream)
+    for args, kwargs in _blueprint_calls():
+        stream.log(*args, **kwargs)
     try:
         yield stream.memory_recording().storage
     finally:
@@ -435,6 +498,20 @@ def _log_limits(rec: rr.RecordingStream, spec: dict[str, Any], signals: pd.DataF
             )
 
 
+PIPE_BYTES = 1 << 20  # Linux's default limit for an unprivileged pipe
+
+
+def _send_file(path: Path, pipe: int) -> None:
+    """Copy a file into a pipe inside the kernel (no copy through this process)."""
+    with path.open("rb") as source:
+        remaining = os.fstat(source.fileno()).st_size
+        while remaining > 0:
+            sent = os.sendfile(pipe, source.fileno(), None, remaining)
+            if sent == 0:
+                break  # the file shrank while being sent; what was there has passed
+            remaining -= sent
+
+
 class CampaignRecording:
     """The campaign's ``.rrd``: every run's recording, streamed in run order while the runs go on.
 
@@ -470,15 +547,23 @@ class CampaignRecording:
             stderr=self._stderr,
             start_new_session=True,
         )
+        for pipe in (self.process.stdin, self.process.stdout):
+            with contextlib.suppress(OSError):  # larger pipes: fewer wake-ups on both sides
+                fcntl.fcntl(pipe.fileno(), fcntl.F_SETPIPE_SZ, PIPE_BYTES)
         self._writer = threading.Thread(target=self._write_output, daemon=True)
         self._writer.start()
 
     def _write_output(self) -> None:
-        with self.tmp.open("wb") as out:
-            for block in iter(lambda: self.process.stdout.read(1 << 20), b""):
-                out.write(block)
+        """Copy the filter's output to the file through one reused buffer, hashing it."""
+        buffer = memoryview(bytearray(PIPE_BYTES))
+        source = self.process.stdout.fileno()
+        with self.tmp.open("wb", buffering=0) as out:
+            while count := os.readv(source, [buffer]):
+                block = buffer[:count]
                 self._digest.update(block)
-                self._size += len(block)
+                while block:
+                    block = block[out.write(block) :]
+                self._size += count
 
     def __enter__(self) -> CampaignRecording:
         return self
@@ -501,7 +586,7 @@ class CampaignRecording:
             self._next += 1
             if part is not None and part.is_file():
                 try:
-                    self.process.stdin.write(part.read_bytes())
+                    _send_file(part, self.process.stdin.fileno())
                 except BrokenPipeError:
                     return  # the filter stopped; finish() reports why
 
