@@ -22,6 +22,7 @@ point is an exact sample of the full-rate signal.
 
 from __future__ import annotations
 
+import collections
 import contextlib
 import fcntl
 import functools
@@ -501,6 +502,10 @@ def _log_limits(rec: rr.RecordingStream, spec: dict[str, Any], signals: pd.DataF
 PIPE_BYTES = 1 << 20  # Linux's default limit for an unprivileged pipe
 
 
+DROP_BEHIND = 16  # recordings passed on before their cached pages are let go (written back)
+RELEASE_BYTES = 64 << 20  # the campaign file's pages are let go every this many bytes
+
+
 def _send_file(path: Path, pipe: int) -> None:
     """Copy a file into a pipe inside the kernel (no copy through this process)."""
     with path.open("rb") as source:
@@ -510,6 +515,22 @@ def _send_file(path: Path, pipe: int) -> None:
             if sent == 0:
                 break  # the file shrank while being sent; what was there has passed
             remaining -= sent
+        _release_cache(source.fileno())
+
+
+def _release_cache(fd: int) -> None:
+    """Ask the kernel to write a file's cached pages back and drop those already written.
+
+    A campaign writes gigabytes once (its recording, and every run's, which
+    it reads once to merge); kept in the page cache they push out other
+    files' pages, and on a virtual machine each new page the cache takes
+    costs far more than reusing a freed one (measured here: the second half
+    of a 1000-run campaign spent a quarter of its time copying into new
+    cache pages). Does not wait: pages still being written stay until a
+    later call.
+    """
+    with contextlib.suppress(OSError):
+        os.posix_fadvise(fd, 0, 0, os.POSIX_FADV_DONTNEED)
 
 
 class CampaignRecording:
@@ -533,6 +554,7 @@ class CampaignRecording:
         self._order = order
         self._next = 0
         self._finished: dict[int, Path | None] = {}
+        self._sent: collections.deque[Path] = collections.deque()
         self._digest = hashlib.sha256()
         self._size = 0
         # a file, not a pipe: a full pipe would stall the filter; closed in __exit__
@@ -563,6 +585,8 @@ class CampaignRecording:
                 self._digest.update(block)
                 while block:
                     block = block[out.write(block) :]
+                if (self._size + count) // RELEASE_BYTES > self._size // RELEASE_BYTES:
+                    _release_cache(out.fileno())  # hashed already: not read again
                 self._size += count
 
     def __enter__(self) -> CampaignRecording:
@@ -589,6 +613,10 @@ class CampaignRecording:
                     _send_file(part, self.process.stdin.fileno())
                 except BrokenPipeError:
                     return  # the filter stopped; finish() reports why
+                self._sent.append(part)
+                if len(self._sent) > DROP_BEHIND:  # written back by now: its pages can go
+                    with contextlib.suppress(OSError), self._sent.popleft().open("rb") as old:
+                        _release_cache(old.fileno())
 
     def finish(self) -> dict[str, Any]:
         """Wait for the last recordings to pass; the file's size and SHA-256 (raise if the
