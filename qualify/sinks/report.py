@@ -187,7 +187,7 @@ def render_run_page(
         for c in record.get("criteria", [])
     ]
     parameters = [("seed", str(record["seed"]))] + [
-        (k, str(v)) for k, v in record.get("parameters", {}).items()
+        (k, str(v)) for k, v in sorted(record.get("parameters", {}).items())
     ]
     parameters += _flatten({k: v for k, v in spec.items() if k not in ("criteria",)})
     html = (
