@@ -219,7 +219,11 @@ def execute_run(
     record["wall_s"] = time.perf_counter() - start
     record["timing"] = timing
     try:  # from the signals in memory: the page is the one `qualify report` renders
-        charted = None if signals is None else signals.iloc[::stored_every][list(CHART_COLUMNS)]
+        charted = None
+        if signals is not None:  # the charted columns at the storage rate (not the whole table)
+            charted = pd.DataFrame(
+                {name: signals[name].to_numpy()[::stored_every] for name in CHART_COLUMNS}
+            )
         render_run_page(directory.parent.parent, campaign, record, charted)
     except Exception as exc:  # the run's results stand; `qualify report` can render it again
         record["report_error"] = f"{type(exc).__name__}: {exc}"
