@@ -36,6 +36,7 @@ Writes ``bench/results.json`` and prints a table. Measured now:
 from __future__ import annotations
 
 import json
+import os
 import statistics
 import subprocess
 import sys
@@ -127,7 +128,7 @@ def logged_campaign(count: int = 100) -> dict[str, float]:
             for k in ("simulate_s", "store_s", "log_s")
         }
         sizes = [(folder / "runs" / r["id"] / "recording.rrd").stat().st_size for r in runs]
-        return {
+        measured = {
             "wall_s": wall,
             **split,
             "log_over_simulate": split["log_s"] / split["simulate_s"],
@@ -135,6 +136,9 @@ def logged_campaign(count: int = 100) -> dict[str, float]:
             "campaign_recording_bytes": (folder / "bench-100.rrd").stat().st_size,
             "report_rerender_s": report_s,
         }
+    # the campaign's files still being written to the disk would slow what is measured next
+    os.sync()
+    return measured
 
 
 CAMPAIGN_1000 = """
