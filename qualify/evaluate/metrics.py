@@ -33,15 +33,21 @@ def tracking_error(
     signals: pd.DataFrame, actual: str, reference: str, after_s: float = 0.0
 ) -> TrackingError:
     """Error actual - reference from ``after_s`` on (the initial transient excluded)."""
-    window = signals[signals.time_s >= after_s]
-    error = (window[actual] - window[reference]).to_numpy()
+    first = _first_at(signals, after_s)
+    wanted = signals[reference].to_numpy()[first:]
+    error = signals[actual].to_numpy()[first:] - wanted
     worst = int(np.argmax(np.abs(error)))
     return TrackingError(
         rms=float(np.sqrt(np.mean(error**2))),
         max=float(np.abs(error[worst])),
-        peak_reference=float(window[reference].abs().max()),
-        time_of_max_s=float(window.time_s.iloc[worst]),
+        peak_reference=float(np.max(np.abs(wanted))),
+        time_of_max_s=float(signals.time_s.to_numpy()[first + worst]),
     )
+
+
+def _first_at(signals: pd.DataFrame, after_s: float) -> int:
+    """Index of the first sample with t >= after_s (time increases along the table)."""
+    return int(np.searchsorted(signals.time_s.to_numpy(), after_s, side="left"))
 
 
 def torque_tracking(signals: pd.DataFrame, after_s: float = 0.0) -> TrackingError:
@@ -56,7 +62,7 @@ def position_tracking(signals: pd.DataFrame, after_s: float = 0.0) -> TrackingEr
 
 def peak_abs(signals: pd.DataFrame, column: str, after_s: float = 0.0) -> float:
     """Largest |value| of a column from ``after_s`` on."""
-    return float(signals.loc[signals.time_s >= after_s, column].abs().max())
+    return float(np.max(np.abs(signals[column].to_numpy()[_first_at(signals, after_s) :])))
 
 
 def phasor(
