@@ -107,7 +107,8 @@ CHART_COLUMNS = ("time_s", "torque_ref_Nm", "torque_load_Nm", "theta_cmd_rad", "
 
 def run_charts(signals: pd.DataFrame, record: dict[str, Any], spec: dict[str, Any]) -> list[str]:
     """The run page's plots: torque, torque error with limits, position, position error, effort."""
-    t = signals.time_s.to_numpy()
+    column = {name: signals[name].to_numpy() for name in CHART_COLUMNS}
+    t = column["time_s"]
     end = float(t[-1]) if t.size else 0.0
     by_id = {c["id"]: c for c in spec.get("criteria", [])}
     criteria = [{**by_id.get(c["id"], {}), **c} for c in record.get("criteria", [])]
@@ -116,8 +117,8 @@ def run_charts(signals: pd.DataFrame, record: dict[str, Any], spec: dict[str, An
         for c in criteria
         if c.get("time_s") is not None and c["verdict"] != "pass"
     ]
-    torque_error = (signals.torque_load_Nm - signals.torque_ref_Nm).to_numpy()
-    peak = float(signals.torque_ref_Nm.abs().max()) or 1.0
+    torque_error = column["torque_load_Nm"] - column["torque_ref_Nm"]
+    peak = (float(np.max(np.abs(column["torque_ref_Nm"]))) if t.size else 0.0) or 1.0
     bands = _limit_band(criteria, ("torque_max_Nm", "surplus_peak_Nm"), end)
     bands += _limit_band(criteria, ("torque_max_pct",), end, peak / 100.0)
     deg = DEG_PER_RAD
@@ -127,8 +128,8 @@ def run_charts(signals: pd.DataFrame, record: dict[str, Any], spec: dict[str, An
             "time [s]",
             "torque [Nm]",
             [
-                Series(t, signals.torque_ref_Nm.to_numpy(), "T_r", dashed=True),
-                Series(t, signals.torque_load_Nm.to_numpy(), "T_L"),
+                Series(t, column["torque_ref_Nm"], "T_r", dashed=True),
+                Series(t, column["torque_load_Nm"], "T_L"),
             ],
             vlines=worst,
         ),
@@ -145,8 +146,8 @@ def run_charts(signals: pd.DataFrame, record: dict[str, Any], spec: dict[str, An
             "time [s]",
             "angle [deg]",
             [
-                Series(t, signals.theta_cmd_rad.to_numpy() * deg, "theta_cmd", dashed=True),
-                Series(t, signals.theta_a_rad.to_numpy() * deg, "theta_a"),
+                Series(t, column["theta_cmd_rad"] * deg, "theta_cmd", dashed=True),
+                Series(t, column["theta_a_rad"] * deg, "theta_a"),
             ],
             vlines=worst,
         ),
@@ -154,11 +155,11 @@ def run_charts(signals: pd.DataFrame, record: dict[str, Any], spec: dict[str, An
             "Position error and its limits",
             "time [s]",
             "theta_a - theta_cmd [deg]",
-            [Series(t, (signals.theta_a_rad - signals.theta_cmd_rad).to_numpy() * deg, "error")],
+            [Series(t, (column["theta_a_rad"] - column["theta_cmd_rad"]) * deg, "error")],
             bands=_limit_band(criteria, ("position_max_deg",), end),
             vlines=worst,
         ),
-        Chart("Controller effort", "time [s]", "u [V]", [Series(t, signals.u_V.to_numpy(), "u")]),
+        Chart("Controller effort", "time [s]", "u [V]", [Series(t, column["u_V"], "u")]),
     ]
     return [render(chart) for chart in charts]
 
