@@ -373,21 +373,24 @@ def release_finished_recordings() -> None:
 
 
 class _LoggedCalls:
-    """Stands in for a stream and keeps the calls logged to it, to replay them on real ones."""
+    """Stands in for a stream and keeps what is logged to it as component batches (converted
+    once), to log them again to real streams."""
 
     def __init__(self) -> None:
-        self.calls: list[tuple[tuple[Any, ...], dict[str, Any]]] = []
+        self.calls: list[tuple[str, list[Any], bool]] = []
 
-    def log(self, *args: Any, **kwargs: Any) -> None:
-        self.calls.append((args, kwargs))
+    def log(self, entity_path: str, entity: Any, static: bool = False) -> None:
+        convert = getattr(entity, "as_component_batches", None)
+        batches = list(convert() if convert is not None else entity)
+        self.calls.append((entity_path, batches, static))
 
 
 @functools.cache
-def _blueprint_calls() -> tuple[tuple[tuple[Any, ...], dict[str, Any]], ...]:
+def _blueprint_calls() -> tuple[tuple[str, list[Any], bool], ...]:
     """The blueprint's log calls, built once a process: building its archetypes in Python
     took ~6 ms, as long as the rest of a recording's fixed costs."""
     stream = _LoggedCalls()
-    blueprint()._log_to_stream(stream)  # only ever calls stream.log(...)
+    blueprint()._log_to_stream(stream)  # only ever calls stream.log(path, entity[, static])
     return tuple(stream.calls)
 
 
@@ -409,8 +412,8 @@ def _blueprint_storage(application: str) -> Iterator[Any]:
     )
     stream = rr.RecordingStream._from_native(native)
     stream.set_time("blueprint", sequence=0)
-    for args, kwargs in _blueprint_calls():
-        stream.log(*args, **kwargs)
+    for entity_path, batches, static in _blueprint_calls():
+        stream.log(entity_path, batches, static=static)
     try:
         yield stream.memory_recording().storage
     finally:
