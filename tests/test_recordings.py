@@ -15,7 +15,9 @@ import pytest
 from rerun.chunk import RrdReader
 
 from qualify.cli import main
+from qualify.sinks import recording
 from qualify.sinks.recording import (
+    CampaignRecording,
     RecordingOptions,
     logged_groups,
     mark_extremes,
@@ -220,6 +222,38 @@ def test_the_campaign_file_is_hashed_as_it_is_written(campaign_folder: Path) -> 
     assert entry["sha256"] == hashlib.sha256(path.read_bytes()).hexdigest()
     manifest = (campaign_folder / "manifest.html").read_text()
     assert entry["sha256"] in manifest
+
+
+def test_the_campaign_file_is_whole_when_merged_files_are_let_go_from_the_cache(
+    campaign_folder: Path, tmp_path: Path, monkeypatch
+) -> None:
+    """Drop-behind (pages released as runs are merged and the file is written) loses nothing."""
+    monkeypatch.setattr(recording, "DROP_BEHIND", 2)
+    monkeypatch.setattr(recording, "RELEASE_BYTES", 1 << 16)  # many releases in a small file
+    run = json.loads((campaign_folder / "results.json").read_text())["runs"][0]
+    run_dir = campaign_folder / "runs" / run["id"]
+    signals = pd.read_parquet(run_dir / "signals.parquet")
+    spec = json.loads((run_dir / "spec.json").read_text())
+    parts = []
+    for index in range(12):
+        part = tmp_path / f"run-{index}" / "recording.rrd"
+        record = {**run, "id": f"run-{index}"}
+        write_run_recording(
+            part, "qualify-logged", record, spec, signals, 1000.0, RecordingOptions()
+        )
+        parts.append(part)
+    target = tmp_path / "campaign.rrd"
+    with CampaignRecording(target, list(range(12))) as merged:
+        for index in [3, 0, 1, 2, 7, 5, 4, 6, 11, 8, 9, 10]:  # finished out of order
+            merged.add(index, parts[index])
+        entry = merged.finish()
+    assert entry == {
+        "size": target.stat().st_size,
+        "sha256": hashlib.sha256(target.read_bytes()).hexdigest(),
+    }
+    ids = sorted(e.recording_id for e in RrdReader(target).recordings())
+    assert ids == sorted(f"run-{index}" for index in range(12))
+    assert all(part.stat().st_size > 0 for part in parts)  # the runs' own files are kept
 
 
 def test_workers_forked_while_this_process_holds_a_stream_still_record(tmp_path: Path) -> None:
