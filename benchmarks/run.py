@@ -48,7 +48,7 @@ import numpy as np
 
 from qualify.control import AdaptiveFuzzySlidingMode
 from qualify.rig import Rig
-from qualify.sim import Scenario, simulate
+from qualify.sim import simulate
 from qualify.studies.case_study import case_study_scenario
 
 OUT = Path("bench/results.json")
@@ -74,11 +74,12 @@ def cold_start_s() -> float:
 
 
 def single_run_wall_s() -> list[float]:
-    """Wall times of REPEATS full coupled 10 s runs."""
+    """Wall times of REPEATS full coupled 10 s runs, after one not counted (the first 10 s
+    run in a process takes 50-60 ms instead of 31-35: its 18 MB signal table's first touch
+    and huge pages; ``cold_start_s`` measures a first run)."""
     scenario = case_study_scenario()
     controller = AdaptiveFuzzySlidingMode()
-    warm_up = Scenario(0.01, profile=scenario.profile, load=scenario.load)
-    simulate(Rig(), controller, warm_up)
+    simulate(Rig(), controller, scenario)
     times = []
     for _ in range(REPEATS):
         start = time.perf_counter()
