@@ -503,8 +503,6 @@ def _log_limits(rec: rr.RecordingStream, spec: dict[str, Any], signals: pd.DataF
 
 
 PIPE_BYTES = 1 << 20  # Linux's default limit for an unprivileged pipe
-
-
 DROP_BEHIND = 16  # recordings passed on before their cached pages are let go (written back)
 RELEASE_BYTES = 64 << 20  # the campaign file's pages are let go every this many bytes
 
@@ -544,10 +542,11 @@ class CampaignRecording:
     up with the runs and little is left to do when the last one ends). Runs
     are added in the order of ``order`` whatever order they finish in. The
     filter's output is written by a thread that hashes it on the way, so the
-    manifest need not read the file (gigabytes) again. ``finish`` checks the
-    result and renames it into place, so the campaign file is complete or
-    absent, never partial; leaving the ``with`` block without ``finish``
-    discards it.
+    manifest need not read the file (gigabytes) again; the runs' files, once
+    merged, and the campaign file, once hashed, are let go from the page
+    cache (:func:`_release_cache`). ``finish`` checks the result and renames
+    it into place, so the campaign file is complete or absent, never partial;
+    leaving the ``with`` block without ``finish`` discards it.
     """
 
     def __init__(self, target: Path, order: list[int]) -> None:
