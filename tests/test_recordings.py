@@ -224,10 +224,13 @@ def test_the_campaign_file_is_hashed_as_it_is_written(campaign_folder: Path) -> 
     assert entry["sha256"] in manifest
 
 
+@pytest.mark.parametrize("zero_copy", [True, False], ids=["sendfile", "read-write"])
 def test_the_campaign_file_is_whole_when_merged_files_are_let_go_from_the_cache(
-    campaign_folder: Path, tmp_path: Path, monkeypatch
+    campaign_folder: Path, tmp_path: Path, monkeypatch, zero_copy: bool
 ) -> None:
-    """Drop-behind (pages released as runs are merged and the file is written) loses nothing."""
+    """Drop-behind (pages released as runs are merged and the file is written) loses nothing,
+    whether the runs' files reach the filter by sendfile (Linux) or read and write."""
+    monkeypatch.setattr(recording, "ZERO_COPY", zero_copy)
     monkeypatch.setattr(recording, "DROP_BEHIND", 2)
     monkeypatch.setattr(recording, "RELEASE_BYTES", 1 << 16)  # many releases in a small file
     run = json.loads((campaign_folder / "results.json").read_text())["runs"][0]

@@ -507,15 +507,25 @@ DROP_BEHIND = 16  # recordings passed on before their cached pages are let go (w
 RELEASE_BYTES = 64 << 20  # the campaign file's pages are let go every this many bytes
 
 
+# Linux can copy a file into a pipe inside the kernel; elsewhere sendfile wants a socket
+ZERO_COPY = sys.platform.startswith("linux") and hasattr(os, "sendfile")
+
+
 def _send_file(path: Path, pipe: int) -> None:
-    """Copy a file into a pipe inside the kernel (no copy through this process)."""
+    """Copy a file into a pipe (inside the kernel where it can: no copy through this process)."""
     with path.open("rb") as source:
-        remaining = os.fstat(source.fileno()).st_size
-        while remaining > 0:
-            sent = os.sendfile(pipe, source.fileno(), None, remaining)
-            if sent == 0:
-                break  # the file shrank while being sent; what was there has passed
-            remaining -= sent
+        if ZERO_COPY:
+            remaining = os.fstat(source.fileno()).st_size
+            while remaining > 0:
+                sent = os.sendfile(pipe, source.fileno(), None, remaining)
+                if sent == 0:
+                    break  # the file shrank while being sent; what was there has passed
+                remaining -= sent
+        else:
+            for block in iter(lambda: source.read(PIPE_BYTES), b""):
+                view = memoryview(block)
+                while view:
+                    view = view[os.write(pipe, view) :]
         _release_cache(source.fileno())
 
 
@@ -530,8 +540,9 @@ def _release_cache(fd: int) -> None:
     cache pages). Does not wait: pages still being written stay until a
     later call.
     """
-    with contextlib.suppress(OSError):
-        os.posix_fadvise(fd, 0, 0, os.POSIX_FADV_DONTNEED)
+    if hasattr(os, "posix_fadvise"):  # not on macOS
+        with contextlib.suppress(OSError):
+            os.posix_fadvise(fd, 0, 0, os.POSIX_FADV_DONTNEED)
 
 
 class CampaignRecording:
@@ -571,9 +582,11 @@ class CampaignRecording:
             stderr=self._stderr,
             start_new_session=True,
         )
+        resize = getattr(fcntl, "F_SETPIPE_SZ", None)  # Linux only
         for pipe in (self.process.stdin, self.process.stdout):
-            with contextlib.suppress(OSError):  # larger pipes: fewer wake-ups on both sides
-                fcntl.fcntl(pipe.fileno(), fcntl.F_SETPIPE_SZ, PIPE_BYTES)
+            if resize is not None:
+                with contextlib.suppress(OSError):  # larger pipes: fewer wake-ups on both sides
+                    fcntl.fcntl(pipe.fileno(), resize, PIPE_BYTES)
         self._writer = threading.Thread(target=self._write_output, daemon=True)
         self._writer.start()
 
