@@ -505,8 +505,6 @@ def _log_limits(rec: rr.RecordingStream, spec: dict[str, Any], signals: pd.DataF
 PIPE_BYTES = 1 << 20  # Linux's default limit for an unprivileged pipe
 DROP_BEHIND = 16  # recordings passed on before their cached pages are let go (written back)
 RELEASE_BYTES = 64 << 20  # the campaign file's pages are let go every this many bytes
-
-
 # Linux can copy a file into a pipe inside the kernel; elsewhere sendfile wants a socket
 ZERO_COPY = sys.platform.startswith("linux") and hasattr(os, "sendfile")
 
@@ -526,7 +524,12 @@ def _send_file(path: Path, pipe: int) -> None:
                 view = memoryview(block)
                 while view:
                     view = view[os.write(pipe, view) :]
-        _release_cache(source.fileno())
+
+
+def _release_file_cache(path: Path) -> None:
+    """:func:`_release_cache` of the file at ``path`` (nothing if it cannot be opened)."""
+    with contextlib.suppress(OSError), path.open("rb") as handle:
+        _release_cache(handle.fileno())
 
 
 def _release_cache(fd: int) -> None:
@@ -628,10 +631,12 @@ class CampaignRecording:
                     _send_file(part, self.process.stdin.fileno())
                 except BrokenPipeError:
                     return  # the filter stopped; finish() reports why
+                # merged: its writeback starts now, and DROP_BEHIND runs later, written
+                # back by then, its pages go
+                _release_file_cache(part)
                 self._sent.append(part)
-                if len(self._sent) > DROP_BEHIND:  # written back by now: its pages can go
-                    with contextlib.suppress(OSError), self._sent.popleft().open("rb") as old:
-                        _release_cache(old.fileno())
+                if len(self._sent) > DROP_BEHIND:
+                    _release_file_cache(self._sent.popleft())
 
     def finish(self) -> dict[str, Any]:
         """Wait for the last recordings to pass; the file's size and SHA-256 (raise if the
