@@ -119,13 +119,12 @@ def test_recordings_carry_ids_properties_blueprint_and_markers(campaign_folder: 
     recordings = reader.recordings()
     assert sorted(e.recording_id for e in recordings) == sorted(r["id"] for r in document["runs"])
     assert {e.application_id for e in recordings} == {"qualify-logged"}
-    assert reader.blueprints() and all(
-        b.application_id == "qualify-logged" for b in reader.blueprints()
-    )
+    # the layout once, at the head of the campaign's file; none in the runs' files
+    assert [b.application_id for b in reader.blueprints()] == ["qualify-logged"]
     for run in document["runs"]:
         single = RrdReader(campaign_folder / "runs" / run["id"] / "recording.rrd")
         entry = single.recordings()[0]
-        assert entry.recording_id == run["id"] and single.blueprints()
+        assert entry.recording_id == run["id"] and not single.blueprints()
         static = {
             c.entity_path: c.to_record_batch()
             for c in single.stream(store=entry).filter(is_static=True)
@@ -140,6 +139,29 @@ def test_recordings_carry_ids_properties_blueprint_and_markers(campaign_folder: 
         times = sorted(t for b in markers for t in b.column("time").to_numpy().astype("int64"))
         worst = sorted(round(c["time_s"] * 1e9) for c in run["criteria"] if c["time_s"] is not None)
         assert times == worst
+
+
+def view_names(path: Path) -> set[str]:
+    """The display names of the views in the blueprint of a file."""
+    reader = RrdReader(path)
+    names = set()
+    for store in reader.blueprints():
+        for chunk in reader.stream(store=store):
+            batch = chunk.to_record_batch()
+            if "ViewBlueprint:display_name" in batch.schema.names:
+                for value in batch.column("ViewBlueprint:display_name").to_pylist():
+                    names.update(value or [])
+    return names
+
+
+def test_the_campaign_blueprint_file_lays_out_what_the_runs_log(campaign_folder: Path) -> None:
+    layout = campaign_folder / "logged.rbl"
+    reader = RrdReader(layout)
+    assert not reader.recordings()
+    assert [b.application_id for b in reader.blueprints()] == ["qualify-logged"]
+    expected = {"Torque tracking", "Torque error and limits", "Position tracking", "Run"}
+    assert expected <= view_names(layout)
+    assert view_names(campaign_folder / "logged.rrd") == view_names(layout)
 
 
 def test_rerun_verifies_the_campaign_file(campaign_folder: Path) -> None:
@@ -184,6 +206,27 @@ def test_view_without_a_recording_is_a_clear_error(tmp_path: Path, capsys) -> No
     assert "no Rerun recording" in capsys.readouterr().err
 
 
+def test_view_of_a_run_opens_its_recording_with_the_campaign_layout(
+    campaign_folder: Path, monkeypatch
+) -> None:
+    opened = []
+
+    def viewer(executable: str, argv: list[str]) -> None:
+        opened.append(argv)
+        raise SystemExit(0)  # stands in for the viewer's process replacing this one
+
+    monkeypatch.setattr(os, "execv", viewer)
+    monkeypatch.setenv("DISPLAY", ":0")
+    run = json.loads((campaign_folder / "results.json").read_text())["runs"][0]["id"]
+    for arguments in (["view", str(campaign_folder), "--run", run], ["view", str(campaign_folder)]):
+        with pytest.raises(SystemExit):
+            main(arguments)
+    files = [[Path(a) for a in argv[3:]] for argv in opened]
+    run_file = campaign_folder / "runs" / run / "recording.rrd"
+    assert files == [[run_file, campaign_folder / "logged.rbl"], [campaign_folder / "logged.rrd"]]
+    assert all(path.is_file() for paths in files for path in paths)
+
+
 def test_a_worker_releases_each_recording_it_writes(campaign_folder: Path, tmp_path: Path) -> None:
     """Threads and memory of the SDK's streams must not pile up over a campaign's runs."""
     run = json.loads((campaign_folder / "results.json").read_text())["runs"][0]
@@ -211,7 +254,7 @@ def test_a_worker_releases_each_recording_it_writes(campaign_folder: Path, tmp_p
         write(index)
     assert threads() == before
     reader = RrdReader(tmp_path / "again-5" / "recording.rrd")
-    assert reader.blueprints() and reader.recordings()[0].recording_id == "again-5"
+    assert reader.recordings()[0].recording_id == "again-5"
 
 
 def test_the_campaign_file_is_hashed_as_it_is_written(campaign_folder: Path) -> None:
@@ -246,7 +289,7 @@ def test_the_campaign_file_is_whole_when_merged_files_are_let_go_from_the_cache(
         )
         parts.append(part)
     target = tmp_path / "campaign.rrd"
-    with CampaignRecording(target, list(range(12))) as merged:
+    with CampaignRecording(target, list(range(12)), campaign_folder / "logged.rbl") as merged:
         for index in [3, 0, 1, 2, 7, 5, 4, 6, 11, 8, 9, 10]:  # finished out of order
             merged.add(index, parts[index])
         entry = merged.finish()
@@ -256,6 +299,7 @@ def test_the_campaign_file_is_whole_when_merged_files_are_let_go_from_the_cache(
     }
     ids = sorted(e.recording_id for e in RrdReader(target).recordings())
     assert ids == sorted(f"run-{index}" for index in range(12))
+    assert len(RrdReader(target).blueprints()) == 1
     assert all(part.stat().st_size > 0 for part in parts)  # the runs' own files are kept
 
 

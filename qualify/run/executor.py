@@ -34,8 +34,10 @@ from qualify.sinks.recording import (
     RECORDING_FILE,
     CampaignRecording,
     RecordingOptions,
+    application_id,
     logging_disabled_by_environment,
     release_finished_recordings,
+    write_blueprint,
 )
 from qualify.sinks.report import render_campaign_page, render_run_pages
 from qualify.sinks.results import provenance, write_results
@@ -241,8 +243,10 @@ def _execute(
     with ExitStack() as stack:
         campaign_recording = None
         if recording.enabled:
+            layout = folder / f"{name}.rbl"
+            write_blueprint(layout, application_id(name))
             campaign_recording = stack.enter_context(
-                CampaignRecording(folder / f"{name}.rrd", [spec.index for spec in specs])
+                CampaignRecording(folder / f"{name}.rrd", [spec.index for spec in specs], layout)
             )
             for record in records.values():
                 campaign_recording.add(record["index"], _recording_of(folder, record))

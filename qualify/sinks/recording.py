@@ -12,6 +12,10 @@ One recording per run (recording id = run id, application id per campaign):
     /criteria                                   a text log entry at each criterion's worst time
     /meta/{run,specification}                   static documents
 
+The layout (which views show what) is not in the runs' files but in the
+campaign's blueprint file, ``<campaign>.rbl``, written once a campaign and
+put at the head of the campaign's recording.
+
 Each entity holds one series per instance (named in its SeriesLines). Time is
 the "time" timeline in integer nanoseconds. Signals are logged at ``rate_Hz``
 with min/max decimation: each bucket of samples contributes, for every series
@@ -25,7 +29,6 @@ from __future__ import annotations
 import collections
 import contextlib
 import fcntl
-import functools
 import hashlib
 import json
 import os
@@ -34,7 +37,6 @@ import subprocess
 import sys
 import tempfile
 import threading
-from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -344,23 +346,25 @@ def write_run_recording(
     control_rate_Hz: float,
     options: RecordingOptions,
 ) -> None:
-    """Write one run's recording to ``path`` (atomically: a temporary file, then a rename)."""
+    """Write one run's recording to ``path`` (atomically: a temporary file, then a rename).
+
+    The file holds the run's data only; its layout is the campaign's blueprint
+    file (:func:`write_blueprint`), which the viewer applies to every recording
+    of the same application id opened with it.
+    """
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = path.with_name(f".{path.name}.tmp")
     tmp.unlink(missing_ok=True)
     rerun_bindings.cleanup_if_forked_child()  # a forked worker forgets its parent's streams
-    with (
-        _blueprint_storage(application) as layout,
-        rr.RecordingStream(application, recording_id=record["id"]) as rec,
-    ):
-        rerun_bindings.save(path=str(tmp), default_blueprint=layout, recording=rec.to_native())
+    with rr.RecordingStream(application, recording_id=record["id"]) as rec:
+        rerun_bindings.save(path=str(tmp), default_blueprint=None, recording=rec.to_native())
         _log_contents(rec, record, spec, signals, control_rate_Hz, options)
     # The SDK keeps a dropped stream (two threads and its buffers, ~4 MB a run
     # here) until asked to clean up, and cleans up only streams nobody
     # references; a worker writes thousands of recordings. A worker forked from
     # a process that still holds a live stream cannot flush that one, and the
     # clean-up then fails; this run's file is complete anyway.
-    del layout, rec
+    del rec
     with contextlib.suppress(RuntimeError):
         release_finished_recordings()
     os.replace(tmp, path)
@@ -372,38 +376,14 @@ def release_finished_recordings() -> None:
     rerun_bindings.flush_and_cleanup_orphaned_recordings()
 
 
-class _LoggedCalls:
-    """Stands in for a stream and keeps what is logged to it as component batches (converted
-    once), to log them again to real streams."""
+def write_blueprint(path: Path, application: str) -> None:
+    """Write the campaign's layout (:func:`blueprint`) as a Rerun blueprint file (``.rbl``),
+    atomically.
 
-    def __init__(self) -> None:
-        self.calls: list[tuple[str, list[Any], bool]] = []
-
-    def log(self, entity_path: str, entity: Any, static: bool = False) -> None:
-        convert = getattr(entity, "as_component_batches", None)
-        batches = list(convert() if convert is not None else entity)
-        self.calls.append((entity_path, batches, static))
-
-
-@functools.cache
-def _blueprint_calls() -> tuple[tuple[str, list[Any], bool], ...]:
-    """The blueprint's log calls, built once a process: building its archetypes in Python
-    took ~6 ms, as long as the rest of a recording's fixed costs."""
-    stream = _LoggedCalls()
-    blueprint()._log_to_stream(stream)  # only ever calls stream.log(path, entity[, static])
-    return tuple(stream.calls)
-
-
-@contextlib.contextmanager
-def _blueprint_storage(application: str) -> Iterator[Any]:
-    """The blueprint, logged to an in-memory stream, to save into a recording file.
-
-    What ``rec.save(path, default_blueprint=...)`` does through
-    ``rerun.blueprint.api.create_in_memory_blueprint``, except that the
-    stream is disconnected afterwards: the SDK (0.41) never releases it
-    otherwise, even when asked to clean up orphaned recordings. Saving drains
-    the storage, so each file gets a new one.
+    What ``Blueprint.save`` does, except that the stream is disconnected
+    afterwards: the SDK (0.41) never releases it otherwise.
     """
+    tmp = path.with_name(f".{path.name}.tmp")
     native = rerun_bindings.new_blueprint(
         application_id=application,
         make_default=False,
@@ -411,13 +391,13 @@ def _blueprint_storage(application: str) -> Iterator[Any]:
         default_enabled=True,
     )
     stream = rr.RecordingStream._from_native(native)
-    stream.set_time("blueprint", sequence=0)
-    for entity_path, batches, static in _blueprint_calls():
-        stream.log(entity_path, batches, static=static)
     try:
-        yield stream.memory_recording().storage
+        stream.set_time("blueprint", sequence=0)
+        blueprint()._log_to_stream(stream)
+        rerun_bindings.save_blueprint(str(tmp), stream.to_native())
     finally:
         stream.disconnect()
+    os.replace(tmp, path)
 
 
 def _log_contents(
@@ -549,21 +529,23 @@ def _release_cache(fd: int) -> None:
 
 
 class CampaignRecording:
-    """The campaign's ``.rrd``: every run's recording, streamed in run order while the runs go on.
+    """The campaign's ``.rrd``: its blueprint, then every run's recording, streamed in run order
+    while the runs go on.
 
-    The runs' files are piped, as they finish, through ``rerun rrd filter``
-    (which re-frames the recordings without recompacting them, so it keeps
-    up with the runs and little is left to do when the last one ends). Runs
-    are added in the order of ``order`` whatever order they finish in. The
-    filter's output is written by a thread that hashes it on the way, so the
-    manifest need not read the file (gigabytes) again; the runs' files, once
+    The blueprint file ``layout`` goes first, then the runs' files are piped,
+    as they finish, through ``rerun rrd filter`` (which re-frames the
+    recordings without recompacting them, so it keeps up with the runs and
+    little is left to do when the last one ends). Runs are added in the
+    order of ``order`` whatever order they finish in. The filter's output is
+    written by a thread that hashes it on the way, so the manifest need not
+    read the file (gigabytes) again; the runs' files, once
     merged, and the campaign file, once hashed, are let go from the page
     cache (:func:`_release_cache`). ``finish`` checks the result and renames
     it into place, so the campaign file is complete or absent, never partial;
     leaving the ``with`` block without ``finish`` discards it.
     """
 
-    def __init__(self, target: Path, order: list[int]) -> None:
+    def __init__(self, target: Path, order: list[int], layout: Path) -> None:
         self.target = target
         self.tmp = target.with_name(f".{target.name}.tmp")
         self.tmp.unlink(missing_ok=True)
@@ -592,6 +574,8 @@ class CampaignRecording:
                     fcntl.fcntl(pipe.fileno(), resize, PIPE_BYTES)
         self._writer = threading.Thread(target=self._write_output, daemon=True)
         self._writer.start()
+        with contextlib.suppress(BrokenPipeError):  # the filter stopped; finish() reports why
+            _send_file(layout, self.process.stdin.fileno())
 
     def _write_output(self) -> None:
         """Copy the filter's output to the file through one reused buffer, hashing it."""
