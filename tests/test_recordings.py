@@ -5,6 +5,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -162,6 +163,19 @@ def test_the_campaign_blueprint_file_lays_out_what_the_runs_log(campaign_folder:
     expected = {"Torque tracking", "Torque error and limits", "Position tracking", "Run"}
     assert expected <= view_names(layout)
     assert view_names(campaign_folder / "logged.rrd") == view_names(layout)
+
+
+def test_run_pages_link_the_run_recording_and_the_campaign_layout(campaign_folder: Path) -> None:
+    pages = sorted((campaign_folder / "runs").glob("*/index.html"))
+    assert pages
+    for page in pages:
+        links = {
+            (page.parent / link).resolve()
+            for link in re.findall(r'href="([^"#:]+)"', page.read_text())
+        }
+        assert (page.parent / "recording.rrd").resolve() in links
+        assert (campaign_folder / "logged.rbl").resolve() in links
+        assert all(link.exists() for link in links), [str(x) for x in links if not x.exists()]
 
 
 def test_rerun_verifies_the_campaign_file(campaign_folder: Path) -> None:
