@@ -20,6 +20,7 @@ from qualify.sinks import recording
 from qualify.sinks.recording import (
     CampaignRecording,
     RecordingOptions,
+    entity_rows,
     logged_groups,
     mark_extremes,
     write_run_recording,
@@ -112,6 +113,28 @@ def test_minmax_decimation_keeps_exactly_the_first_extremes(size: int) -> None:
         bucket = values[start : start + 20]
         expected |= {start + int(np.argmin(bucket)), start + int(np.argmax(bucket))}
     assert set(np.flatnonzero(logged)) == expected
+
+
+@pytest.mark.parametrize("size", [1, 20, 5119, 5121, 12_345])
+@pytest.mark.parametrize("bucket", [2, 7, 20])
+def test_entity_rows_keep_the_union_of_every_series_first_extremes(size: int, bucket: int) -> None:
+    """Against numpy: bucket by bucket, each series' first argmin and argmax (ties many),
+    a difference series among them; blocks of buckets must not show at their edges."""
+    table = np.round(np.random.default_rng(size + bucket).normal(size=(5, size)) * 3) / 3
+    columns, minus, factors = np.array([0, 1, 3]), np.array([-1, 2, -1]), np.array([2.0, 0.5, 1.0])
+    series = [table[0], table[1] - table[2], table[3]]
+    if bucket <= 2:
+        expected = np.arange(size)
+    else:
+        marked = set()
+        for values in series:
+            for start in range(0, size, bucket):
+                part = values[start : start + bucket]
+                marked |= {start + int(np.argmin(part)), start + int(np.argmax(part))}
+        expected = np.array(sorted(marked))
+    keep, shown = entity_rows(table, columns, minus, factors, bucket)
+    assert np.array_equal(keep, expected)
+    assert np.array_equal(shown, np.column_stack([v[expected] for v in series]) * factors)
 
 
 def test_recordings_carry_ids_properties_blueprint_and_markers(campaign_folder: Path) -> None:

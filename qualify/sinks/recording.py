@@ -204,6 +204,9 @@ def minmax_indices(values: np.ndarray, bucket: int) -> np.ndarray:
     return np.flatnonzero(logged)
 
 
+BLOCK_BUCKETS = 256  # buckets of an entity marked and gathered together, while cached
+
+
 @jit
 def entity_rows(
     table: np.ndarray,
@@ -217,28 +220,41 @@ def entity_rows(
     Series s is ``(table[columns[s]] - table[minus[s]]) * factors[s]`` (no
     subtraction where ``minus[s] < 0``); the kept samples are the union of
     every series' bucket minima and maxima (:func:`mark_extremes`), found
-    before scaling, which a positive factor does not move.
+    before scaling, which a positive factor does not move. A block of
+    buckets at a time, all series: the table is larger than the cache, and
+    a block's kept rows are gathered while its samples are still there.
     """
     n = table.shape[1]
     count = columns.shape[0]
-    logged = np.zeros(n, dtype=np.bool_)
-    difference = np.empty(n)
-    for s in range(count):
-        if minus[s] >= 0:
-            for i in range(n):
-                difference[i] = table[columns[s], i] - table[minus[s], i]
-            mark_extremes(difference, bucket, logged)
-        else:
-            mark_extremes(table[columns[s]], bucket, logged)
-    keep = np.flatnonzero(logged)
-    shown = np.empty((keep.size, count))
-    for s in range(count):
-        for j in range(keep.size):
-            value = table[columns[s], keep[j]]
+    block = max(bucket, 1) * BLOCK_BUCKETS
+    capacity = n if bucket <= 2 else min(n, 2 * count * -(-n // bucket))
+    keep = np.empty(capacity, np.int64)
+    shown = np.empty((capacity, count))
+    logged = np.zeros(block, dtype=np.bool_)
+    difference = np.empty(block)
+    rows = 0
+    for first in range(0, n, block):
+        size = min(block, n - first)
+        for s in range(count):
             if minus[s] >= 0:
-                value = value - table[minus[s], keep[j]]
-            shown[j, s] = value * factors[s]
-    return keep, shown
+                for i in range(size):
+                    difference[i] = table[columns[s], first + i] - table[minus[s], first + i]
+                mark_extremes(difference[:size], bucket, logged[:size])
+            else:
+                mark_extremes(table[columns[s], first : first + size], bucket, logged[:size])
+        for i in range(size):
+            if not logged[i]:
+                continue
+            logged[i] = False
+            j = first + i
+            keep[rows] = j
+            for s in range(count):
+                value = table[columns[s], j]
+                if minus[s] >= 0:
+                    value = value - table[minus[s], j]
+                shown[rows, s] = value * factors[s]
+            rows += 1
+    return keep[:rows], shown[:rows]
 
 
 def blueprint() -> rrb.Blueprint:
