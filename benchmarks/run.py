@@ -6,7 +6,8 @@ Writes ``bench/results.json`` and prints a table. Measured now:
   simulation, with the compiled kernel loaded from numba's on-disk cache;
 - ``single_run_rtf``: simulated seconds per wall second of one 10 s run of the
   full coupled rig: the seed's case study (actuator under test with its servo,
-  LuGre friction on, the AFSMC at 10 kHz, 10 Nm/deg load), median of repeats.
+  LuGre friction on, the AFSMC at 10 kHz, 10 Nm/deg load), median of the runs
+  timed over a few seconds.
 - ``report_1000``: the HTML report of a 1000-run campaign (1 s runs, no
   logging): render time per run on 2 workers, size of the campaign's
   index.html, and its load time in headless Chromium when available.
@@ -53,7 +54,7 @@ from qualify.studies.case_study import case_study_scenario
 
 OUT = Path("bench/results.json")
 DURATION_S = 10.0
-REPEATS = 7
+SINGLE_RUN_WINDOW_S = 3.0  # single runs timed for at least this long (about 90 runs)
 
 COLD_START = """
 import time; t = time.perf_counter()
@@ -74,14 +75,20 @@ def cold_start_s() -> float:
 
 
 def single_run_wall_s() -> list[float]:
-    """Wall times of REPEATS full coupled 10 s runs, after one not counted (the first 10 s
-    run in a process takes 50-60 ms instead of 31-35: its 18 MB signal table's first touch
-    and huge pages; ``cold_start_s`` measures a first run)."""
+    """Wall times of full coupled 10 s runs for SINGLE_RUN_WINDOW_S, after one not counted
+    (the first 10 s run in a process takes 50-60 ms instead of 31-35: its 18 MB signal
+    table's first touch and huge pages; ``cold_start_s`` measures a first run).
+
+    A window of seconds rather than a few runs: this virtual machine has spells of
+    seconds in which the same run takes 45-50 ms instead of 32-35 (user time, no page
+    faults: the host), and seven runs could fall entirely into one.
+    """
     scenario = case_study_scenario()
     controller = AdaptiveFuzzySlidingMode()
     simulate(Rig(), controller, scenario)
-    times = []
-    for _ in range(REPEATS):
+    times: list[float] = []
+    window_start = time.perf_counter()
+    while time.perf_counter() - window_start < SINGLE_RUN_WINDOW_S:
         start = time.perf_counter()
         simulate(Rig(), controller, scenario)
         times.append(time.perf_counter() - start)
@@ -288,6 +295,8 @@ def main() -> None:
     print(f"{'benchmark':<34} {'value':>12}")
     print(f"{'one 10 s coupled run, wall [s]':<34} {median:>12.4f}")
     print(f"{'real-time factor [sim s / wall s]':<34} {results['single_run_rtf']:>12.1f}")
+    spread = f"{min(walls):.4f} {max(walls):.4f}"
+    print(f"{'  runs timed; fastest, slowest [s]':<34} {len(walls):>5} {spread}")
     print(f"{'cold start + one run, cached [s]':<34} {cold:>12.3f}")
     print(f"{'100-run campaign, 2 workers [s]':<34} {campaign['wall_s']:>12.2f}")
     for key in ("simulate_s", "store_s", "log_s"):
