@@ -6,6 +6,7 @@ import hashlib
 import json
 import os
 import re
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -188,16 +189,34 @@ def test_the_campaign_blueprint_file_lays_out_what_the_runs_log(campaign_folder:
     assert view_names(campaign_folder / "logged.rrd") == view_names(layout)
 
 
+def local_links(page: Path) -> set[Path]:
+    """The files a page links to (no anchors, no URLs with a scheme)."""
+    return {
+        (page.parent / link).resolve() for link in re.findall(r'href="([^"#:]+)"', page.read_text())
+    }
+
+
 def test_run_pages_link_the_run_recording_and_the_campaign_layout(campaign_folder: Path) -> None:
     pages = sorted((campaign_folder / "runs").glob("*/index.html"))
     assert pages
     for page in pages:
-        links = {
-            (page.parent / link).resolve()
-            for link in re.findall(r'href="([^"#:]+)"', page.read_text())
-        }
+        links = local_links(page)
         assert (page.parent / "recording.rrd").resolve() in links
         assert (campaign_folder / "logged.rbl").resolve() in links
+        assert all(link.exists() for link in links), [str(x) for x in links if not x.exists()]
+
+
+def test_run_pages_of_an_output_without_layout_file_link_only_what_exists(
+    campaign_folder: Path, tmp_path: Path
+) -> None:
+    """Outputs written before the layout file existed re-render without a dead link."""
+    folder = tmp_path / "logged"
+    shutil.copytree(campaign_folder, folder)
+    (folder / "logged.rbl").unlink()
+    assert main(["report", str(folder)]) == 0
+    for page in sorted((folder / "runs").glob("*/index.html")):
+        links = local_links(page)
+        assert (page.parent / "recording.rrd").resolve() in links
         assert all(link.exists() for link in links), [str(x) for x in links if not x.exists()]
 
 

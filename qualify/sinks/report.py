@@ -202,6 +202,7 @@ def render_run_page(
             charts=charts,
             parameters=parameters,
             recording=(run_dir / RECORDING_FILE).is_file(),
+            layout=(folder / f"{campaign}.rbl").is_file(),  # older outputs have none
             view_command=f"qualify view {folder} --run {record['id']}",
             version=__version__,
             generated=_generated(),
