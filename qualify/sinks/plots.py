@@ -19,6 +19,7 @@ PALETTE = ("#1f5fa8", "#d1495b", "#2e8b57", "#edae49", "#6a4c93", "#00798c")
 WIDTH, HEIGHT = 760, 230
 MARGIN_LEFT, MARGIN_RIGHT, MARGIN_TOP, MARGIN_BOTTOM = 64, 16, 26, 40
 MAX_POINTS = 1600  # per series, after min/max decimation
+TENTHS = 'transform="scale(0.1)"'  # polylines are drawn in tenths of a pixel (see _points)
 
 
 @dataclass
@@ -92,10 +93,11 @@ def _thin(s: Series) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _points(x: np.ndarray, y: np.ndarray) -> str:
-    """SVG polyline points "x,y x,y ..." at 0.1 px (one format call: a per-point loop
-    was two thirds of a run page's time)."""
-    pairs = np.column_stack([x, y]).ravel().tolist()
-    return " ".join(["%.1f,%.1f"] * x.size) % tuple(pairs)
+    """SVG polyline points "x,y x,y ..." in tenths of a pixel, as integers (the polyline is
+    drawn scaled by 0.1: :data:`TENTHS`). One format call: a per-point loop was two thirds
+    of a run page's time, and integers format in 40 % of the time of "%.1f"."""
+    tenths = np.rint(np.column_stack([x, y]).ravel() * 10).astype(np.int64).tolist()
+    return " ".join(["%d,%d"] * x.size) % tuple(tenths)
 
 
 def render(chart: Chart) -> str:
@@ -197,9 +199,13 @@ def render(chart: Chart) -> str:
             for a, b in zip(px(x[ok]), py(y[ok]), strict=True):
                 out.append(f'<circle cx="{a:.1f}" cy="{b:.1f}" r="3" fill="{color}"/>')
             if ok.sum() > 1:
-                out.append(f'<polyline class="series" points="{points}" stroke="{color}"{dash}/>')
+                out.append(
+                    f'<polyline class="series" {TENTHS} points="{points}" stroke="{color}"{dash}/>'
+                )
         else:
-            out.append(f'<polyline class="series" points="{points}" stroke="{color}"{dash}/>')
+            out.append(
+                f'<polyline class="series" {TENTHS} points="{points}" stroke="{color}"{dash}/>'
+            )
         legend.append((color, s.label, s.dashed))
     lx = MARGIN_LEFT + 8
     for color, label, dashed in legend:
