@@ -27,6 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from qualify.jit import jit
 from qualify.loads.calculators import (
     HingeMomentLoad,
     LinearHingeCoefficients,
@@ -69,6 +70,27 @@ def _derivatives(before: np.ndarray, now: np.ndarray, after: np.ndarray, dt: flo
     return np.column_stack([now, (after - before) / (2 * dt), (after - 2 * now + before) / dt**2])
 
 
+@jit
+def _commanded_linear(
+    A: np.ndarray, G: np.ndarray, delta: np.ndarray, rate: np.ndarray, accel: np.ndarray
+) -> np.ndarray:
+    """(T_r, dT_r, d2T_r) of T_r = A(t) + G(t) delta(t) at each sample, by the product rule.
+
+    A and G are (value, first, second derivative) rows: one row (constant
+    flight conditions) or one a sample. In one pass: the same operations in
+    the same order as the array expressions they replace, without their ten
+    temporaries of the profile's length.
+    """
+    n = delta.shape[0]
+    base = np.empty((n, 3))
+    for k in range(n):
+        j = k if A.shape[0] > 1 else 0
+        base[k, 0] = A[j, 0] + G[j, 0] * delta[k]
+        base[k, 1] = A[j, 1] + G[j, 1] * delta[k] + G[j, 0] * rate[k]
+        base[k, 2] = A[j, 2] + G[j, 2] * delta[k] + 2 * G[j, 1] * rate[k] + G[j, 0] * accel[k]
+    return base
+
+
 def load_reference(
     load: LoadCalculator,
     profile: Profile,
@@ -97,13 +119,7 @@ def load_reference(
             if constant:  # the one row holds at every sample
                 A, G = np.repeat(A, t.size, axis=0), np.repeat(G, t.size, axis=0)
             return LoadReference(base=A, gain=G)
-        base = np.column_stack(
-            [
-                A[:, 0] + G[:, 0] * delta,
-                A[:, 1] + G[:, 1] * delta + G[:, 0] * rate,
-                A[:, 2] + G[:, 2] * delta + 2 * G[:, 1] * rate + G[:, 0] * accel,
-            ]
-        )
+        base = _commanded_linear(A, G, delta, rate, accel)
         return LoadReference(base=base, gain=np.zeros((0, 3)))
     if load.angle_source == "measured":
         raise LoadError(
