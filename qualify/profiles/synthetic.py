@@ -253,11 +253,8 @@ class ManoeuvreProfile(_Synthetic):
         times = np.array([w.time_s for w in self.waypoints])
         angles = np.array([w.angle_deg for w in self.waypoints]) * RAD_PER_DEG * self.scale
         t = np.asarray(t, dtype=float)
-        segment = np.clip(np.searchsorted(times, t, side="right") - 1, 0, len(times) - 2)
         angle, rate, accel = np.empty_like(t), np.empty_like(t), np.empty_like(t)
-        _smooth_moves(
-            times, angles, t.ravel(), segment.ravel(), angle.ravel(), rate.ravel(), accel.ravel()
-        )
+        _smooth_moves(times, angles, t.ravel(), angle.ravel(), rate.ravel(), accel.ravel())
         return angle, rate, accel
 
 
@@ -266,14 +263,23 @@ def _smooth_moves(
     times: np.ndarray,
     angles: np.ndarray,
     t: np.ndarray,
-    segment: np.ndarray,
     angle: np.ndarray,
     rate: np.ndarray,
     accel: np.ndarray,
 ) -> None:
-    """Quintic smoothstep between waypoints: x^3 (10 - 15 x + 6 x^2) of the segment's rise."""
+    """Quintic smoothstep between waypoints: x^3 (10 - 15 x + 6 x^2) of the segment's rise.
+
+    Sample n lies in segment i, the last waypoint at or before t[n] (the
+    first before the first, the last but one after the last); found by
+    walking from the previous sample's segment, one step for a time grid.
+    """
+    last = times.size - 2
+    i = 0
     for n in range(t.size):
-        i = segment[n]
+        while i < last and times[i + 1] <= t[n]:
+            i += 1
+        while i > 0 and times[i] > t[n]:
+            i -= 1
         span = times[i + 1] - times[i]
         x = min(max((t[n] - times[i]) / span, 0.0), 1.0)
         rise = angles[i + 1] - angles[i]
