@@ -155,7 +155,7 @@ def _judge(args: argparse.Namespace) -> int:
 
 
 def _view(args: argparse.Namespace) -> int:
-    from qualify.sinks.recording import RECORDING_FILE
+    from qualify.sinks.recording import RECORDING_FILE, layout_file
 
     folder = args.folder
     if args.run:
@@ -166,7 +166,7 @@ def _view(args: argparse.Namespace) -> int:
         what = f"run {args.run!r}" if args.run else "this campaign"
         raise QualifyError(f"{target}: no Rerun recording of {what} (was it run with --no-rerun?)")
     viewer = [sys.executable, "-m", "rerun_cli", str(target)]
-    layout = folder / f"{folder.resolve().name}.rbl"  # the campaign's file holds it already
+    layout = layout_file(folder, folder.resolve().name)  # the campaign's file holds it already
     if args.run and layout.is_file():
         viewer.append(str(layout))
     if os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"):

@@ -35,6 +35,7 @@ from qualify.sinks.recording import (
     CampaignRecording,
     RecordingOptions,
     application_id,
+    layout_file,
     logging_disabled_by_environment,
     release_finished_recordings,
     write_blueprint,
@@ -243,7 +244,7 @@ def _execute(
     with ExitStack() as stack:
         campaign_recording = None
         if recording.enabled:
-            layout = folder / f"{name}.rbl"
+            layout = layout_file(folder, name)
             write_blueprint(layout, application_id(name))
             campaign_recording = stack.enter_context(
                 CampaignRecording(folder / f"{name}.rrd", [spec.index for spec in specs], layout)

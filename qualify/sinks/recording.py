@@ -392,6 +392,11 @@ def release_finished_recordings() -> None:
     rerun_bindings.flush_and_cleanup_orphaned_recordings()
 
 
+def layout_file(folder: Path, campaign: str) -> Path:
+    """The campaign's blueprint file in its output folder: ``<campaign>.rbl``."""
+    return folder / f"{campaign}.rbl"
+
+
 def write_blueprint(path: Path, application: str) -> None:
     """Write the campaign's layout (:func:`blueprint`) as a Rerun blueprint file (``.rbl``),
     atomically.

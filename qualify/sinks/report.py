@@ -29,7 +29,7 @@ from qualify.evaluate.criteria import METRICS
 from qualify.evaluate.metrics import phasor
 from qualify.sinks.files import atomic_write, read_json, sha256_of
 from qualify.sinks.plots import Band, Chart, Series, histogram, render
-from qualify.sinks.recording import RECORDING_FILE
+from qualify.sinks.recording import RECORDING_FILE, layout_file
 from qualify.units import DEG_PER_RAD
 
 TEMPLATES = Path(__file__).resolve().parent.parent.parent / "templates"
@@ -202,7 +202,7 @@ def render_run_page(
             charts=charts,
             parameters=parameters,
             recording=(run_dir / RECORDING_FILE).is_file(),
-            layout=(folder / f"{campaign}.rbl").is_file(),  # older outputs have none
+            layout=layout_file(folder, campaign).is_file(),  # older outputs have none
             view_command=f"qualify view {folder} --run {record['id']}",
             version=__version__,
             generated=_generated(),
