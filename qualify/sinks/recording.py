@@ -559,10 +559,10 @@ class CampaignRecording:
     little is left to do when the last one ends). Runs are added in the
     order of ``order`` whatever order they finish in. The filter's output is
     written by a thread that hashes it on the way, so the manifest need not
-    read the file (gigabytes) again; the runs' files, once
-    merged, and the campaign file, once hashed, are let go from the page
-    cache (:func:`_release_cache`). ``finish`` checks the result and renames
-    it into place, so the campaign file is complete or absent, never partial;
+    read the file (gigabytes) again; the runs' files, once merged, and the
+    campaign file, once hashed, are let go from the page cache
+    (:func:`_release_cache`). ``finish`` checks the result and renames it
+    into place, so the campaign file is complete or absent, never partial;
     leaving the ``with`` block without ``finish`` discards it.
     """
 
