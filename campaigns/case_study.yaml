@@ -10,6 +10,8 @@ campaign:
 
 seed: 20261213            # every run derives its own seed from this
 
+rig:
+  from: ../rigs/seed_rig.yaml     # the realistic rig: sensors, delay, drive ratings
 simulation:
   storage_rate_Hz: 1000           # signals kept on disk at 1 kHz; criteria use the full rate
 

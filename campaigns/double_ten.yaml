@@ -7,6 +7,9 @@ campaign:
   description: Torque-loop frequency response (double-ten) of the AFSMC with the actuator
     locked, 10 Nm sinusoidal reference from 1 to 100 Hz.
 
+rig:
+  from: ../rigs/seed_rig.yaml     # the realistic rig: sensors, delay, drive ratings
+
 actuator: locked
 simulation:
   duration_s: 2.4

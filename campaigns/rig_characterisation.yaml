@@ -1,6 +1,6 @@
 # yaml-language-server: $schema=../schema/campaign.schema.json
 # Characterise the rig itself: open-loop sine into the amplifier, actuator locked,
-# friction and sensor noise off. Each frequency's T_L/u must match the analytic transfer
+# friction off, ideal sensing (rigs/ideal_rig.yaml). Each frequency's T_L/u must match the analytic transfer
 # function K_s k_t k_u / ((L s + R)(J s^2 + B s + K_s) + k_t k_b s) (with the hold).
 campaign:
   name: rig-characterisation
@@ -8,9 +8,9 @@ campaign:
     analytic transfer function.
 
 rig:
+  from: ../rigs/ideal_rig.yaml   # ideal sensing: the plant against its analytic transfer function
   set:
     friction.enabled: false
-    sensors.torque_noise_std_Nm: 0.0
 
 actuator: locked
 simulation:

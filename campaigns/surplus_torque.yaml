@@ -6,6 +6,8 @@ campaign:
   description: Surplus-torque suppression by the AFSMC with the actuator prescribed on a
     5 deg sine at 1 to 5 Hz and a zero torque reference.
 
+rig:
+  from: ../rigs/seed_rig.yaml     # the realistic rig: sensors, delay, drive ratings
 simulation:
   storage_rate_Hz: 1000           # signals kept on disk at 1 kHz; criteria use the full rate
 

@@ -12,7 +12,7 @@ from qualify.rig import ACTUATOR_DATASHEET, Rig
 from qualify.sim import Scenario, simulate
 from tests.sine_fit import phasor, steady_window
 
-UNLOADED = Rig().with_overrides({"shaft.stiffness_Nm_per_rad": 0.0})  # output shaft free
+UNLOADED = Rig.ideal().with_overrides({"shaft.stiffness_Nm_per_rad": 0.0})  # output shaft free
 ACT = UNLOADED.actuator
 SMALL_STEP = np.radians(0.5)  # small enough that no limit is reached
 
@@ -119,7 +119,7 @@ def _holding_against(load_Nm: float) -> tuple[float, float]:
 
     Returns (settled shaft torque, settled position error [rad]).
     """
-    rig = Rig().with_overrides({"friction.enabled": False})
+    rig = Rig.ideal().with_overrides({"friction.enabled": False})
     lm = rig.loading_motor
     u = load_Nm * lm.resistance_ohm / (lm.torque_constant_Nm_per_A * lm.amplifier_gain_V_per_V)
     target = np.radians(5.0)

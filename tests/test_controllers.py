@@ -19,7 +19,7 @@ from qualify.profiles import SineProfile
 from qualify.rig import Rig
 from qualify.sim import Scenario, simulate
 
-FRICTIONLESS = Rig().with_overrides({"friction.enabled": False})
+FRICTIONLESS = Rig.ideal().with_overrides({"friction.enabled": False})
 
 
 def _basis(system: FuzzySystem, omega: float, torque: float) -> np.ndarray:
@@ -100,11 +100,11 @@ def test_sliding_mode_with_an_exact_model_tracks_a_sine() -> None:
 
 
 def test_controller_acts_on_the_measured_torque_and_respects_its_clamp() -> None:
-    rig = Rig().with_overrides({"sensors.torque_noise_std_Nm": 0.5})
+    rig = Rig.ideal().with_overrides({"sensors.torque.noise_std_Nm": 0.5})
     scenario = Scenario(
         duration_s=0.5, actuator="locked", torque_ref=lambda t: (50 + 0 * t, 0 * t, 0 * t)
     )
-    clean = simulate(Rig(), SlidingMode(output_limit_V=10.0), scenario).signals
+    clean = simulate(Rig.ideal(), SlidingMode(output_limit_V=10.0), scenario).signals
     noisy = simulate(rig, SlidingMode(output_limit_V=10.0), scenario).signals
     assert not np.array_equal(clean.u_V, noisy.u_V)  # it sees the sensor, not the shaft
     assert clean.u_V.abs().max() == pytest.approx(10.0)  # clamped while the torque builds up

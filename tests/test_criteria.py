@@ -26,6 +26,7 @@ def frame(**columns: np.ndarray) -> pd.DataFrame:
             "theta_a_rad",
             "theta_cmd_rad",
             "u_V",
+            "u_applied_V",
             "v_q_V",
         )
     }
@@ -35,8 +36,31 @@ def frame(**columns: np.ndarray) -> pd.DataFrame:
 NO_CONTEXT = RunContext()
 
 
-def value(metric: str, signals: pd.DataFrame, context: RunContext = NO_CONTEXT) -> float:
-    return evaluate("X", metric, 1.0, 0.0, None, signals, context).value
+def value(
+    metric: str, signals: pd.DataFrame, context: RunContext = NO_CONTEXT, reading: str = "true"
+) -> float:
+    return evaluate("X", metric, 1.0, 0.0, None, signals, context, reading).value
+
+
+def test_criteria_judge_the_readings_unless_asked_for_the_true_values() -> None:
+    """The flange reads 0.3 Nm high and the encoder 0.2 deg high: a measured criterion sees
+    the readings, a true one the plant."""
+    reference = 50 * np.sin(2 * np.pi * 2 * T)
+    command = np.full_like(T, 0.1)
+    signals = frame(
+        torque_ref_Nm=reference,
+        torque_load_Nm=reference,
+        torque_meas_Nm=reference + 0.3,
+        theta_cmd_rad=command,
+        theta_a_rad=command,
+        theta_a_meas_rad=command + math.radians(0.2),
+    )
+    assert value("torque_max_Nm", signals, reading="measured") == pytest.approx(0.3)
+    assert value("torque_max_Nm", signals, reading="true") == 0.0
+    assert value("position_max_deg", signals, reading="measured") == pytest.approx(0.2)
+    assert value("position_rms_deg", signals, reading="true") == 0.0
+    result = evaluate("X", "torque_max_Nm", 1.0, 0.0, None, signals, NO_CONTEXT)
+    assert result.reading == "measured" and result.as_dict()["reading"] == "measured"
 
 
 def test_tracking_metrics_of_a_sinusoidal_error() -> None:
@@ -102,15 +126,15 @@ def test_suppression_effort_and_saturation() -> None:
 
 def test_margins_and_senses() -> None:
     signals = frame(torque_load_Nm=np.full_like(T, 0.3))
-    upper = evaluate("A", "torque_max_Nm", 0.5, 0, None, signals, RunContext())
+    upper = evaluate("A", "torque_max_Nm", 0.5, 0, None, signals, RunContext(), "true")
     assert upper.verdict == "pass" and upper.margin == pytest.approx(0.2)
-    tight = evaluate("A", "torque_max_Nm", 0.25, 0, None, signals, RunContext())
+    tight = evaluate("A", "torque_max_Nm", 0.25, 0, None, signals, RunContext(), "true")
     assert tight.verdict == "fail" and tight.margin == pytest.approx(-0.05)
     context = RunContext(baseline_surplus_peak_Nm=1.0)
-    lower = evaluate("B", "surplus_suppression_pct", 95.0, 0, None, signals, context)
+    lower = evaluate("B", "surplus_suppression_pct", 95.0, 0, None, signals, context, "true")
     assert METRICS["surplus_suppression_pct"].sense == "min"
     assert lower.verdict == "fail" and lower.margin == pytest.approx(70.0 - 95.0)
-    unusable = evaluate("C", "torque_rms_pct", 1.0, 0, None, frame(), RunContext())
+    unusable = evaluate("C", "torque_rms_pct", 1.0, 0, None, frame(), RunContext(), "true")
     assert unusable.verdict == "error" and "zero" in unusable.message
 
 

@@ -12,7 +12,7 @@ from qualify.rig import Rig
 from qualify.rig.friction import lugre
 from qualify.sim import Scenario, simulate
 
-FR = Rig().friction
+FR = Rig.ideal().friction
 F_c, F_s, v_s = FR.coulomb_Nm, FR.static_Nm, FR.stribeck_velocity_rad_s
 sigma0, sigma1, sigma2 = FR.sigma0_Nm_per_rad, FR.sigma1_Nm_s_per_rad, FR.sigma2_Nm_s_per_rad
 PARAMS = (F_c, F_s, v_s, sigma0, sigma1, sigma2)
@@ -56,13 +56,13 @@ def test_rig_sliding_at_constant_speed_settles_on_stribeck_curve(v_over_vs: floa
     tau = F_s / (sigma0 * abs(v))
     duration = round(max(1.0, 12 * tau), 1)
     scenario = Scenario(actuator="prescribed", profile=_ramp(v, duration))
-    result = simulate(Rig(), OpenLoop(), scenario)
+    result = simulate(Rig.ideal(), OpenLoop(), scenario)
     sig = result.signals.iloc[-1]
     expected = stribeck_steady_state(v)
     assert sig.omega_m_rad_s == pytest.approx(v, rel=1e-4)
     assert sig.friction_Nm == pytest.approx(expected, rel=1e-3)
     # the torque balance of the loading motor, from measured quantities only
-    lm = Rig().loading_motor
+    lm = Rig.ideal().loading_motor
     inferred = (
         lm.torque_constant_Nm_per_A * sig.i_q_A
         - lm.viscous_damping_Nm_s_per_rad * sig.omega_m_rad_s
@@ -74,7 +74,7 @@ def test_rig_sliding_at_constant_speed_settles_on_stribeck_curve(v_over_vs: floa
 def test_presliding_small_motion_shows_bristle_stiffness() -> None:
     """Motion of ~1e-5 rad (0.1 % of F_c / sigma0): friction is a spring sigma0 plus damping."""
     motion = SineProfile(amplitude_deg=np.degrees(1e-5), frequency_Hz=1.0, duration_s=3.0)
-    sig = simulate(Rig(), OpenLoop(), Scenario(actuator="prescribed", profile=motion)).signals
+    sig = simulate(Rig.ideal(), OpenLoop(), Scenario(actuator="prescribed", profile=motion)).signals
     steady = sig[sig.time_s >= 1.0]
     basis = np.column_stack([steady.theta_m_rad, steady.omega_m_rad_s, np.ones(len(steady))])
     (stiffness, damping, _), *_ = np.linalg.lstsq(basis, steady.friction_Nm, rcond=None)

@@ -76,7 +76,7 @@ def test_numerically_unstable_run_is_diagnosed() -> None:
 
 
 def test_torque_sensor_noise_and_quantisation() -> None:
-    rig = Rig().with_overrides({"sensors.torque_noise_std_Nm": 0.05})
+    rig = Rig.ideal().with_overrides({"sensors.torque.noise_std_Nm": 0.05})
     sig = simulate(
         rig, OpenLoop(amplitude_V=2.0, frequency_Hz=3.0), Scenario(1.0, "locked")
     ).signals
@@ -84,7 +84,7 @@ def test_torque_sensor_noise_and_quantisation() -> None:
     assert noise.std() == pytest.approx(0.05, rel=0.03)
     assert abs(noise.mean()) < 0.005
 
-    rig = Rig().with_overrides({"sensors.torque_resolution_Nm": 0.1})
+    rig = Rig.ideal().with_overrides({"sensors.torque.resolution_Nm": 0.1})
     sig = simulate(
         rig, OpenLoop(amplitude_V=2.0, frequency_Hz=3.0), Scenario(1.0, "locked")
     ).signals
@@ -95,7 +95,8 @@ def test_torque_sensor_noise_and_quantisation() -> None:
 
 def test_voltage_mode_current_limit_holds_the_settled_current() -> None:
     rig = Rig()  # 30 A limit; asking for 80 V / 7.5 ohm x 10 = 107 A at stall
-    sig = simulate(rig, OpenLoop(offset_V=80.0), Scenario(0.05, "locked")).signals
+    # the window is set from the estimated speed: exact once the shaft mode has settled
+    sig = simulate(rig, OpenLoop(offset_V=80.0), Scenario(0.4, "locked")).signals
     assert sig.i_q_A.iloc[-1] == pytest.approx(rig.loading_motor.current_limit_A, rel=2e-3)
 
 

@@ -27,14 +27,14 @@ def _rms(x: np.ndarray) -> float:
 
 
 def test_halving_the_step_changes_rms_by_less_than_a_tenth_percent() -> None:
-    coarse = simulate(Rig(), PUSHBACK, NONLINEAR, SimOptions(substeps=1)).signals
-    fine = simulate(Rig(), PUSHBACK, NONLINEAR, SimOptions(substeps=2)).signals
+    coarse = simulate(Rig.ideal(), PUSHBACK, NONLINEAR, SimOptions(substeps=1)).signals
+    fine = simulate(Rig.ideal(), PUSHBACK, NONLINEAR, SimOptions(substeps=2)).signals
     for name in ("torque_load_Nm", "theta_a_rad"):
         change = abs(_rms(fine[name]) / _rms(coarse[name]) - 1)
         assert change < 1e-3, f"{name}: RMS changed by {change:.2e}"
     # the run really is nonlinear: friction slides and the servo hits its rate limit
-    assert coarse.friction_Nm.abs().max() > 0.9 * Rig().friction.coulomb_Nm
-    assert coarse.omega_a_rad_s.abs().max() > 0.95 * Rig().actuator.servo.rate_limit_rad_s
+    assert coarse.friction_Nm.abs().max() > 0.9 * Rig.ideal().friction.coulomb_Nm
+    assert coarse.omega_a_rad_s.abs().max() > 0.95 * Rig.ideal().actuator.servo.rate_limit_rad_s
 
 
 @pytest.mark.parametrize(
@@ -47,7 +47,7 @@ def test_halving_the_step_changes_rms_by_less_than_a_tenth_percent() -> None:
 )
 def test_energy_balance_closes(label: str, overrides: dict) -> None:
     """Electrical energy in = resistive + viscous + friction losses + change in stored energy."""
-    rig = Rig().with_overrides(overrides)
+    rig = Rig.ideal().with_overrides(overrides)
     result = simulate(rig, PUSHBACK, NONLINEAR)
     energy = result.energy
     assert energy.electrical_in_J > 10.0
@@ -56,7 +56,7 @@ def test_energy_balance_closes(label: str, overrides: dict) -> None:
 
 def test_energy_bookkeeping_matches_the_signal_table() -> None:
     """The resistive loss integral agrees with the recorded currents (trapezoid rule)."""
-    rig = Rig()
+    rig = Rig.ideal()
     result = simulate(rig, PUSHBACK, NONLINEAR)
     sig = result.signals
     lm, motor = rig.loading_motor, rig.actuator.motor
@@ -69,12 +69,12 @@ def test_energy_balance_with_prescribed_motion() -> None:
     """With the actuator prescribed, the imposed motion's work on the shaft counts as input."""
     motion = SineProfile(amplitude_deg=5.0, frequency_Hz=2.0, duration_s=1.0)
     scenario = Scenario(actuator="prescribed", profile=motion)
-    energy = simulate(Rig(), PUSHBACK, scenario).energy
+    energy = simulate(Rig.ideal(), PUSHBACK, scenario).energy
     assert abs(energy.residual_J) < 0.005 * abs(energy.electrical_in_J)
 
 
 def test_same_inputs_give_bit_identical_signals() -> None:
-    rig = Rig().with_overrides({"sensors.torque_noise_std_Nm": 0.2})
+    rig = Rig.ideal().with_overrides({"sensors.torque.noise_std_Nm": 0.2})
     first = simulate(rig, PUSHBACK, NONLINEAR, SimOptions(seed=7)).signals
     second = simulate(rig, PUSHBACK, NONLINEAR, SimOptions(seed=7)).signals
     other_seed = simulate(rig, PUSHBACK, NONLINEAR, SimOptions(seed=8)).signals

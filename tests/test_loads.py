@@ -137,7 +137,9 @@ def test_measured_angle_load_follows_the_actual_deflection() -> None:
     """With a coupled actuator the load computed in the loop uses the measured angle."""
     profile = ManoeuvreProfile()
     load = ProportionalLoad(gradient_Nm_per_deg=10, angle_source="measured")
-    sig = simulate(Rig(), OpenLoop(), Scenario(duration_s=3.0, profile=profile, load=load)).signals
+    sig = simulate(
+        Rig.ideal(), OpenLoop(), Scenario(duration_s=3.0, profile=profile, load=load)
+    ).signals
     C = 10 / np.radians(1)
     assert np.allclose(sig.torque_ref_Nm, -C * sig.theta_a_rad, rtol=0, atol=1e-9)
     commanded = -C * sig.theta_cmd_rad
@@ -147,5 +149,7 @@ def test_measured_angle_load_follows_the_actual_deflection() -> None:
 def test_load_without_profile_is_rejected() -> None:
     with pytest.raises(ParameterError, match="needs a profile"):
         simulate(
-            Rig(), OpenLoop(), Scenario(duration_s=0.1, actuator="locked", load=ProportionalLoad())
+            Rig.ideal(),
+            OpenLoop(),
+            Scenario(duration_s=0.1, actuator="locked", load=ProportionalLoad()),
         )

@@ -87,8 +87,8 @@ def test_every_logged_signal_round_trips_against_the_stored_signals(campaign_fol
             assert np.array_equal(rows[:, column], full[index]), one.label  # bit-exact samples
             assert full.max() in rows[:, column] and full.min() in rows[:, column], one.label
             checked += 1
-        # about 1 kHz: the series' extremes mostly fall on the same samples
-        assert 0.9 * 1000 * 0.6 <= t.size <= 1.5 * 1000 * 0.6 + 2, entity
+        # 1 kHz buckets over 0.6 s: at least one row and at most each series' two extremes
+        assert 0.9 * 1000 * 0.6 <= t.size <= 2 * len(series) * 1000 * 0.6 + 2, entity
     assert checked >= 20
 
 

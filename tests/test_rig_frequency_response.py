@@ -11,7 +11,7 @@ from qualify.rig import Rig
 from qualify.sim import Scenario, simulate
 from tests.sine_fit import phasor, steady_window
 
-RIG = Rig().with_overrides({"friction.enabled": False})
+RIG = Rig.ideal().with_overrides({"friction.enabled": False})
 LM = RIG.loading_motor
 R, L, J, B = LM.resistance_ohm, LM.inductance_q_H, LM.inertia_kg_m2, LM.viscous_damping_Nm_s_per_rad
 k_t, k_b, k_u = LM.torque_constant_Nm_per_A, LM.back_emf_constant_V_s_per_rad, 10.0

@@ -178,6 +178,7 @@ def expand(loaded: LoadedCampaign) -> list[RunSpec]:
                 "limit": k.limit_value,
                 "start_s": k.window.start_s,
                 "end_s": k.window.end_s,
+                "reading": k.reading,
                 "min_yield_pct": k.min_yield_pct,
             }
             for k in c.criteria

@@ -149,6 +149,12 @@ class CriterionSpec(StrictModel):
         "(`2 Nm`, `0.5 deg`, `1 %`)."
     )
     window: WindowSpec = Field(default_factory=WindowSpec)
+    reading: Literal["measured", "true"] = Field(
+        "measured",
+        description="Judge what the rig measures (torque flange, actuator-side encoder), as a "
+        "real rig would, or the simulated plant's true values (`true`: for characterising "
+        "the model, not for a verdict on hardware).",
+    )
     min_yield_pct: Annotated[float, Field(gt=0.0, le=100.0)] | None = Field(
         None,
         description="Monte Carlo: the campaign passes this criterion when at least this "

@@ -2,8 +2,9 @@
 
 A torque controller is a sampled-data system run at the control rate with a
 zero-order hold on its output ``u`` [V] (the amplifier input). At each sample
-it sees only what a real controller sees, the measurement vector below, and
-never the plant's internals (friction state, true shaft twist, ...).
+it sees only what a real controller sees, the measurement vector below,
+written by the rig's measurement chain (``qualify.rig.sensors``: sampled,
+filtered, quantised, estimated), never the plant's state.
 
 To add a controller: subclass :class:`TorqueController` with its validated
 gains, give it a ``kind`` number, write a compiled step function
@@ -19,19 +20,20 @@ import numpy as np
 
 from qualify.fields import StrictModel
 
-# --- the measurement vector ---------------------------------------------------
+# --- the measurement vector (written by the measure stage, qualify.sim.measure) ----
 M_TIME = 0  # sample time [s]
-M_TORQUE = 1  # torque sensor reading [Nm] (noisy, quantised as configured)
-M_THETA_M = 2  # loading-motor encoder angle [rad]
-M_OMEGA_M = 3  # loading-motor speed [rad/s]
-M_THETA_A = 4  # actuator-side encoder angle [rad]
-M_OMEGA_A = 5  # actuator-side speed [rad/s]
-M_I_Q = 6  # drive's q-axis current measurement [A]
+M_TORQUE = 1  # torque flange reading [Nm] (filtered, gain/offset error, noise, converter step)
+M_THETA_M = 2  # loading-motor encoder angle [rad] (whole counts)
+M_OMEGA_M = 3  # loading-motor speed estimated from its encoder [rad/s]
+M_THETA_A = 4  # actuator-side encoder angle [rad] (whole counts)
+M_OMEGA_A = 5  # actuator-side speed estimated from its encoder [rad/s]
+M_I_Q = 6  # loading drive's q-axis current reading [A]
 M_TORQUE_REF = 7  # torque reference T_r [Nm]
 M_TORQUE_REF_RATE = 8  # dT_r/dt [Nm/s]
 M_TORQUE_REF_ACCEL = 9  # d2T_r/dt2 [Nm/s^2]
 M_ACCEL_A = 10  # actuator acceleration estimate [rad/s^2] (filtered difference of M_OMEGA_A)
-N_MEASUREMENTS = 11
+M_I_A = 11  # actuator motor current reading [A] (read by the actuator's servo)
+N_MEASUREMENTS = 12
 
 
 class TorqueController(StrictModel):

@@ -10,15 +10,21 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Literal
 
 import numpy as np
 import pandas as pd
 
-from qualify.evaluate.metrics import TrackingError, phasor, position_tracking, torque_tracking
+from qualify.evaluate.metrics import TrackingError, phasor, tracking_error
 
 PASS, FAIL, ERROR = "pass", "fail", "error"
+MEASURED, TRUE = "measured", "true"
+# the columns a criterion reads for the actual torque and actuator angle
+READINGS: dict[str, dict[str, str]] = {
+    MEASURED: {"torque": "torque_meas_Nm", "angle": "theta_a_meas_rad"},
+    TRUE: {"torque": "torque_load_Nm", "angle": "theta_a_rad"},
+}
 _SEVERITY = {PASS: 0, FAIL: 1, ERROR: 2}
 
 
@@ -36,6 +42,12 @@ class RunContext:
     voltage_limit_V: float = math.inf  # the drive's, for saturation time
     open_loop_frequency_Hz: float | None = None  # of a sinusoidal open-loop amplifier input
     analytic_torque_per_volt: complex | None = None  # the rig's T_L/u there, by analysis
+    sensor_response: complex = 1.0  # the torque read-out's gain there (measured over true)
+    reading: str = MEASURED  # judge what the rig measures, or the plant's true values
+
+    def column(self, quantity: str) -> str:
+        """The signal column holding ``quantity`` (torque or angle) as this criterion reads it."""
+        return READINGS[self.reading][quantity]
 
 
 @dataclass(frozen=True)
@@ -60,8 +72,8 @@ class Metric:
     compute: Compute = field(repr=False)
 
 
-def _torque(w: pd.DataFrame) -> TrackingError:
-    return torque_tracking(w)  # the window is already cut
+def _torque(w: pd.DataFrame, ctx: RunContext) -> TrackingError:
+    return tracking_error(w, ctx.column("torque"), "torque_ref_Nm")  # the window is already cut
 
 
 def _percent_of_peak(value: float, tracking: TrackingError) -> float:
@@ -70,8 +82,8 @@ def _percent_of_peak(value: float, tracking: TrackingError) -> float:
     return 100.0 * value / tracking.peak_reference
 
 
-def _position(w: pd.DataFrame) -> TrackingError:
-    return position_tracking(w)
+def _position(w: pd.DataFrame, ctx: RunContext) -> TrackingError:
+    return tracking_error(w, ctx.column("angle"), "theta_cmd_rad")
 
 
 def _rms(x: np.ndarray) -> float:
@@ -83,24 +95,29 @@ def _torque_response(w: pd.DataFrame, ctx: RunContext) -> complex:
         raise EvaluationError("double-ten metrics need a sinusoidal torque_reference")
     t = w.time_s.to_numpy()
     f, reject = ctx.reference_frequency_Hz, ctx.reject_Hz
-    return phasor(t, w.torque_load_Nm.to_numpy(), f, reject) / phasor(
+    return phasor(t, w[ctx.column("torque")].to_numpy(), f, reject) / phasor(
         t, w.torque_ref_Nm.to_numpy(), f, reject
     )
 
 
 def _rig_response_ratio(w: pd.DataFrame, ctx: RunContext) -> complex:
-    """Measured T_L/u over the analytic value, at the open-loop input's frequency."""
+    """T_L/u (u as it reaches the drive) over the analytic value, at the open-loop input's
+    frequency; a measured torque is compared with the analytic value through the read-out."""
     if ctx.open_loop_frequency_Hz is None or ctx.analytic_torque_per_volt is None:
         raise EvaluationError(
             "rig metrics need an open_loop sine controller with the actuator locked"
         )
     t, f = w.time_s.to_numpy(), ctx.open_loop_frequency_Hz
-    measured = phasor(t, w.torque_load_Nm.to_numpy(), f) / phasor(t, w.u_V.to_numpy(), f)
-    return measured / ctx.analytic_torque_per_volt
+    torque = w[ctx.column("torque")].to_numpy()
+    measured = phasor(t, torque, f) / phasor(t, w.u_applied_V.to_numpy(), f)
+    expected = ctx.analytic_torque_per_volt
+    if ctx.reading == MEASURED:
+        expected *= ctx.sensor_response
+    return measured / expected
 
 
-def _step(w: pd.DataFrame) -> tuple[np.ndarray, float, float]:
-    angle = w.theta_a_rad.to_numpy()
+def _step(w: pd.DataFrame, ctx: RunContext) -> tuple[np.ndarray, float, float]:
+    angle = w[ctx.column("angle")].to_numpy()
     start, final = float(angle[0]), float(w.theta_cmd_rad.iloc[-1])
     if final == start:
         raise EvaluationError("no step in the window: the command ends where the angle starts")
@@ -108,7 +125,7 @@ def _step(w: pd.DataFrame) -> tuple[np.ndarray, float, float]:
 
 
 def _overshoot(w: pd.DataFrame, ctx: RunContext) -> MetricValue:
-    angle, start, final = _step(w)
+    angle, start, final = _step(w, ctx)
     direction = math.copysign(1.0, final - start)
     beyond = (angle - final) * direction
     i = int(np.argmax(beyond))
@@ -116,7 +133,7 @@ def _overshoot(w: pd.DataFrame, ctx: RunContext) -> MetricValue:
 
 
 def _settling(w: pd.DataFrame, ctx: RunContext) -> MetricValue:
-    angle, start, final = _step(w)
+    angle, start, final = _step(w, ctx)
     outside = np.flatnonzero(np.abs(angle - final) > 0.02 * abs(final - start))
     t = w.time_s.to_numpy()
     if outside.size == 0:
@@ -128,29 +145,29 @@ def _settling(w: pd.DataFrame, ctx: RunContext) -> MetricValue:
 
 
 def _torque_rms_pct(w: pd.DataFrame, ctx: RunContext) -> MetricValue:
-    tracking = _torque(w)
+    tracking = _torque(w, ctx)
     return MetricValue(_percent_of_peak(tracking.rms, tracking))
 
 
 def _position_max_deg(w: pd.DataFrame, ctx: RunContext) -> MetricValue:
-    tracking = _position(w)
+    tracking = _position(w, ctx)
     return MetricValue(math.degrees(tracking.max), tracking.time_of_max_s)
 
 
 def _torque_max_pct(w: pd.DataFrame, ctx: RunContext) -> MetricValue:
-    tracking = _torque(w)
+    tracking = _torque(w, ctx)
     return MetricValue(_percent_of_peak(tracking.max, tracking), tracking.time_of_max_s)
 
 
 def _surplus_peak(w: pd.DataFrame, ctx: RunContext) -> MetricValue:
-    tracking = _torque(w)
+    tracking = _torque(w, ctx)
     return MetricValue(tracking.max, tracking.time_of_max_s)
 
 
 def _suppression(w: pd.DataFrame, ctx: RunContext) -> MetricValue:
     if not ctx.baseline_surplus_peak_Nm:
         raise EvaluationError("no uncompensated baseline for the suppression ratio")
-    tracking = _torque(w)
+    tracking = _torque(w, ctx)
     suppression = 100.0 * (1.0 - tracking.max / ctx.baseline_surplus_peak_Nm)
     return MetricValue(suppression, tracking.time_of_max_s)
 
@@ -168,7 +185,7 @@ METRICS: dict[str, Metric] = {
             "Nm",
             "max",
             "RMS of T_L - T_r",
-            lambda w, c: MetricValue(_torque(w).rms),
+            lambda w, c: MetricValue(_torque(w, c).rms),
         ),
         Metric(
             "torque_max_Nm",
@@ -196,7 +213,7 @@ METRICS: dict[str, Metric] = {
             "deg",
             "max",
             "RMS of theta_a - theta_cmd",
-            lambda w, c: MetricValue(math.degrees(_position(w).rms)),
+            lambda w, c: MetricValue(math.degrees(_position(w, c).rms)),
         ),
         Metric(
             "position_max_deg",
@@ -278,6 +295,7 @@ class CriterionResult:
     verdict: str
     time_s: float | None = None
     message: str = ""
+    reading: str = MEASURED
 
     def as_dict(self) -> dict:
         """JSON-ready form."""
@@ -291,6 +309,7 @@ class CriterionResult:
             "verdict": self.verdict,
             "time_s": self.time_s,
             "message": self.message,
+            "reading": self.reading,
         }
 
 
@@ -313,20 +332,39 @@ def evaluate(
     end_s: float | None,
     signals: pd.DataFrame,
     context: RunContext,
+    reading: str = MEASURED,
 ) -> CriterionResult:
-    """Evaluate one criterion; a metric that cannot be computed gives an ``error`` verdict."""
+    """Evaluate one criterion on the readings (``measured``) or the true values (``true``);
+    a metric that cannot be computed gives an ``error`` verdict."""
     metric = METRICS[metric_name]
+    context = replace(context, reading=reading)
     try:
         result = metric.compute(window(signals, start_s, end_s), context)
     except EvaluationError as exc:
         return CriterionResult(
-            criterion_id, metric_name, metric.unit, limit, None, None, ERROR, message=str(exc)
+            criterion_id,
+            metric_name,
+            metric.unit,
+            limit,
+            None,
+            None,
+            ERROR,
+            message=str(exc),
+            reading=reading,
         )
     value = result.value
     margin = limit - value if metric.sense == "max" else value - limit
     verdict = PASS if margin >= 0 else FAIL
     return CriterionResult(
-        criterion_id, metric_name, metric.unit, limit, value, margin, verdict, result.time_s
+        criterion_id,
+        metric_name,
+        metric.unit,
+        limit,
+        value,
+        margin,
+        verdict,
+        result.time_s,
+        reading=reading,
     )
 
 

@@ -8,7 +8,10 @@
 power-invariant transform, which is what the seed's equal k_t and k_b mean.)
 The drive holds i_d at 0 with an analog PI. On the q axis it is either a
 voltage amplifier, u_q = k_u u (the seed), or, with the current loop enabled,
-an analog PI on i_q following the command k_ci u.
+an analog PI on i_q following the command k_ci u. In voltage mode the
+current limit is a back-emf-compensated voltage window, k_b w +- R I_lim,
+set at each sample, so the settled current never exceeds I_lim (the
+current may overshoot by its L/R transient); then the supply clamps.
 """
 
 from __future__ import annotations
@@ -27,24 +30,37 @@ def clamp(x: float, limit: float) -> float:
 
 
 @jit
-def amplifier_voltage(
-    u: float, w_m: float, k_u: float, R: float, k_b: float, I_max: float, V_max: float
-) -> float:
-    """q-axis voltage [V] of the voltage-mode amplifier for input u [V], set at each sample.
+def drive_command(
+    u: float,
+    w_m: float,
+    k_u: float,
+    R: float,
+    k_b: float,
+    current_limit: float,
+    V_max: float,
+    current_loop: bool,
+    k_ci: float,
+) -> tuple[float, bool, bool]:
+    """The drive's held q-axis input for controller output u, and which limit acts.
 
-    The current limit is a back-emf-compensated voltage window: the voltage is
-    kept within k_b w +- R I_max, so the settled current never exceeds I_max
-    (the current may overshoot by its L/R transient). Then the supply clamps.
+    Returns the voltage (voltage mode, :func:`amplifier_voltage`) or current
+    command (current-loop mode), whether the current limit clips it and
+    whether the voltage limit does.
     """
-    v = k_u * u
+    if current_loop:
+        wanted = k_ci * u
+        command = clamp(wanted, current_limit)
+        return command, command != wanted, False
+    windowed = k_u * u
     back_emf = k_b * w_m
-    v_hi = back_emf + R * I_max
-    v_lo = back_emf - R * I_max
-    if v > v_hi:
-        v = v_hi
-    elif v < v_lo:
-        v = v_lo
-    return clamp(v, V_max)
+    highest, lowest = back_emf + R * current_limit, back_emf - R * current_limit
+    limited = windowed > highest or windowed < lowest
+    if windowed > highest:
+        windowed = highest
+    elif windowed < lowest:
+        windowed = lowest
+    command = clamp(windowed, V_max)
+    return command, limited, command != windowed
 
 
 @jit

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import difflib
 import math
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
@@ -63,7 +63,20 @@ class LoadingMotor(StrictModel):
         300.0, description="Per-axis voltage limit of the drive [V] (assumed, ~220 VAC bus)."
     )
     current_limit_A: Positive = Field(
-        30.0, description="Drive current limit [A] (assumed; 172 Nm peak torque)."
+        30.0, description="Drive peak current [A] (172 Nm; 2.5 x the continuous rating)."
+    )
+    continuous_current_A: Positive = Field(
+        12.0, description="Drive continuous current [A] (69 Nm), the I^2 t foldback level."
+    )
+    thermal_time_constant_s: Positive = Field(
+        12.0,
+        description="Time constant of the drive's I^2 t model [s]: from cold the peak current "
+        "lasts 2.1 s before the limit folds back to the continuous current.",
+    )
+    amplifier_bandwidth_Hz: NonNegative = Field(
+        5000.0,
+        description="First-order bandwidth of the voltage amplifier [Hz] (half a 16 kHz PWM "
+        "period, 31 us); 0 ideal. Voltage mode only.",
     )
     d_axis_bandwidth_Hz: Positive = Field(
         1000.0, description="Bandwidth of the analog PI holding i_d at 0 [Hz] (assumed)."
@@ -80,23 +93,96 @@ class Shaft(StrictModel):
     )
 
 
-class Sensors(StrictModel):
-    """What the rig's controller measures, with optional imperfections (seeded)."""
+class TorqueSensor(StrictModel):
+    """The torque flange and its read-out: gain and offset error, a second-order low-pass
+    (the flange's own bandwidth and the anti-alias filter as one), noise, the converter's step.
 
-    torque_noise_std_Nm: NonNegative = Field(0.0, description="White noise on T_L [Nm].")
-    torque_resolution_Nm: NonNegative = Field(0.0, description="Torque quantum [Nm]; 0 ideal.")
-    motor_encoder_counts_per_rev: NonNegative = Field(
-        0.0, description="Loading-motor encoder resolution [counts/rev]; 0 ideal."
+    reading = quantise(H(s) [(1 + gain error) T_L + offset] + noise), H(s) = w^2 / (s^2 + 2 zeta w s
+    + w^2), sampled at the control rate. Bandwidth 0 leaves the filter out.
+    """
+
+    bandwidth_Hz: NonNegative = Field(
+        2000.0,
+        description="Natural frequency of the second-order read-out filter [Hz]; 0 no filter "
+        "(the 2 kHz anti-alias filter, fs/5, dominates a flange's 1-6 kHz).",
     )
-    actuator_encoder_counts_per_rev: NonNegative = Field(
-        0.0, description="Actuator-side encoder resolution [counts/rev]; 0 ideal."
+    damping_ratio: Positive = Field(0.7071, description="Damping of that filter (Butterworth).")
+    noise_std_Nm: NonNegative = Field(
+        0.02, description="White noise on the reading [Nm] (0.01 % of a 200 Nm flange's range)."
     )
+    resolution_Nm: NonNegative = Field(
+        400.0 / 2**16, description="Converter step [Nm]; 0 ideal (16 bits over +-200 Nm)."
+    )
+    gain_error_pct: Annotated[float, Field(ge=-10.0, le=10.0)] = Field(
+        0.05, description="Scale error of the reading [% of the torque] (accuracy class 0.05)."
+    )
+    offset_Nm: Annotated[float, Field(ge=-10.0, le=10.0)] = Field(
+        0.02, description="Zero error left after taring [Nm] (0.01 % of 200 Nm)."
+    )
+
+
+class Encoder(StrictModel):
+    """An incremental or absolute angle encoder: the angle truncated to whole counts."""
+
+    counts_per_rev: NonNegative = Field(
+        2.0**20, description="Counts per revolution; 0 ideal (the exact angle)."
+    )
+
+
+class SpeedEstimation(StrictModel):
+    """How speed is estimated from an encoder's counts (the same method on both shafts).
+
+    ``observer``: a tracking observer (alpha-beta filter, the loop of a resolver-to-digital
+    converter) with both poles at exp(-2 pi f T); ``difference``: the backward difference of
+    the counts through a first-order low-pass of corner f; ``ideal``: the exact speed (an
+    idealisation, named on the report).
+    """
+
+    method: Literal["observer", "difference", "ideal"] = Field(
+        "observer", description="observer, difference or ideal."
+    )
+    bandwidth_Hz: Positive = Field(
+        1000.0, description="Observer pole frequency, or the difference filter's corner [Hz]."
+    )
+
+
+class CurrentSensor(StrictModel):
+    """The drives' phase-current converters (loading drive and actuator servo alike)."""
+
+    noise_std_A: NonNegative = Field(0.01, description="White noise on the reading [A].")
+    resolution_A: NonNegative = Field(
+        100.0 / 2**12, description="Converter step [A]; 0 ideal (12 bits over +-50 A)."
+    )
+
+
+class Sensors(StrictModel):
+    """The measurement chain: every controller and servo input comes from these (seeded)."""
+
+    torque: TorqueSensor = Field(default_factory=TorqueSensor)
+    motor_encoder: Encoder = Field(
+        default_factory=Encoder, description="Loading-motor encoder (20-bit optical, absolute)."
+    )
+    actuator_encoder: Encoder = Field(
+        default_factory=Encoder, description="Actuator-side encoder on the rig's output shaft."
+    )
+    speed_estimation: SpeedEstimation = Field(default_factory=SpeedEstimation)
     acceleration_filter_time_constant_s: Positive = Field(
         5e-4,
         description=(
-            "First-order low-pass on the differenced actuator speed that estimates its "
-            "acceleration [s] (318 Hz)."
+            "First-order low-pass on the differenced actuator speed estimate that estimates "
+            "its acceleration [s] (318 Hz)."
         ),
+    )
+    current: CurrentSensor = Field(default_factory=CurrentSensor)
+
+
+class ControlTiming(StrictModel):
+    """When a command computed from the samples at t_k reaches the drive."""
+
+    computation_delay_samples: Annotated[int, Field(ge=0, le=100)] = Field(
+        1,
+        description="Control periods between sampling and applying the torque controller's "
+        "output (1: written at the next interrupt).",
     )
 
 
@@ -191,8 +277,15 @@ class Rig(StrictModel):
     loading_motor: LoadingMotor = Field(default_factory=LoadingMotor)
     shaft: Shaft = Field(default_factory=Shaft)
     sensors: Sensors = Field(default_factory=Sensors)
+    timing: ControlTiming = Field(default_factory=ControlTiming)
     friction: LuGreFriction = Field(default_factory=LuGreFriction)
     actuator: ActuatorUnderTest = Field(default_factory=ActuatorUnderTest)
+
+    @classmethod
+    def ideal(cls) -> Rig:
+        """The rig with ideal sensing, no delay and an ideal amplifier (``rigs/ideal_rig.yaml``):
+        for characterising the plant against analysis, never for a verdict on a controller."""
+        return cls().with_overrides(IDEAL_SENSING)
 
     def with_overrides(self, overrides: dict[str, Any]) -> Rig:
         """A copy with dotted-path overrides applied, e.g. ``{"friction.enabled": False}``."""
@@ -220,6 +313,44 @@ class Rig(StrictModel):
                 value = {**node[leaf], **value}  # keys not given keep their values
             node[leaf] = value
         return build_rig(data, source=f"rig override {'/'.join(overrides)}")
+
+
+IDEAL_SENSING: dict[str, Any] = {
+    "sensors.torque": {
+        "bandwidth_Hz": 0.0,
+        "noise_std_Nm": 0.0,
+        "resolution_Nm": 0.0,
+        "gain_error_pct": 0.0,
+        "offset_Nm": 0.0,
+    },
+    "sensors.motor_encoder.counts_per_rev": 0.0,
+    "sensors.actuator_encoder.counts_per_rev": 0.0,
+    "sensors.speed_estimation.method": "ideal",
+    "sensors.current": {"noise_std_A": 0.0, "resolution_A": 0.0},
+    "timing.computation_delay_samples": 0,
+    "loading_motor.amplifier_bandwidth_Hz": 0.0,
+}
+
+
+def idealisations(rig: Rig) -> list[str]:
+    """What of the measurement chain and the drive is idealised in this rig, in words."""
+    s, found = rig.sensors, []
+    if s.torque.bandwidth_Hz == 0.0:
+        found.append("torque read-out without bandwidth limit")
+    if s.torque.noise_std_Nm == 0.0 and s.torque.resolution_Nm == 0.0:
+        found.append("torque reading without noise or quantisation")
+    for name, encoder in (("motor", s.motor_encoder), ("actuator", s.actuator_encoder)):
+        if encoder.counts_per_rev == 0.0:
+            found.append(f"exact {name} angle (no encoder counts)")
+    if s.speed_estimation.method == "ideal":
+        found.append("exact shaft speeds (no speed estimation)")
+    if s.current.noise_std_A == 0.0 and s.current.resolution_A == 0.0:
+        found.append("exact current readings")
+    if rig.timing.computation_delay_samples == 0:
+        found.append("no computation delay")
+    if rig.loading_motor.amplifier_bandwidth_Hz == 0.0:
+        found.append("amplifier without bandwidth limit")
+    return found
 
 
 def _suggest(name: str, candidates: list[str]) -> str:

@@ -82,6 +82,9 @@ class PlantConstants(NamedTuple):
     k_u: float
     V_max: float
     I_max: float
+    I_cont: float
+    thermal_tau: float
+    amplifier_tau: float  # [s], 0: no lag
     current_loop: bool
     k_ci: float
     Kp_q: float
@@ -106,11 +109,6 @@ class PlantConstants(NamedTuple):
     N: float
     J_a: float
     B_a: float
-    # sensors
-    torque_resolution: float
-    motor_counts: float
-    actuator_counts: float
-    accel_filter_tau: float
 
 
 def plant_constants(rig: Rig) -> PlantConstants:
@@ -133,6 +131,11 @@ def plant_constants(rig: Rig) -> PlantConstants:
         k_u=lm.amplifier_gain_V_per_V,
         V_max=lm.voltage_limit_V,
         I_max=lm.current_limit_A,
+        I_cont=lm.continuous_current_A,
+        thermal_tau=lm.thermal_time_constant_s,
+        amplifier_tau=(
+            1.0 / (2.0 * math.pi * lm.amplifier_bandwidth_Hz) if lm.amplifier_bandwidth_Hz else 0.0
+        ),
         current_loop=lm.current_loop.enabled,
         k_ci=k_ci,
         # PI zeros cancel the electrical pole R/L: first-order loops of bandwidth w
@@ -155,10 +158,6 @@ def plant_constants(rig: Rig) -> PlantConstants:
         N=act.gear_ratio,
         J_a=act.output_inertia_total_kg_m2,
         B_a=act.output_damping_Nm_s_per_rad,
-        torque_resolution=rig.sensors.torque_resolution_Nm,
-        motor_counts=rig.sensors.motor_encoder_counts_per_rev,
-        actuator_counts=rig.sensors.actuator_encoder_counts_per_rev,
-        accel_filter_tau=rig.sensors.acceleration_filter_time_constant_s,
     )
 
 

@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 import time
 import traceback
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -24,9 +25,21 @@ import pyarrow.parquet as pq
 from qualify.campaign.schema import ADAPTERS, SineTorqueReference
 from qualify.control import OpenLoop
 from qualify.errors import QualifyError
-from qualify.evaluate.criteria import ERROR, RunContext, evaluate, window, worst_verdict
+from qualify.evaluate.criteria import (
+    ERROR,
+    READINGS,
+    RunContext,
+    evaluate,
+    window,
+    worst_verdict,
+)
 from qualify.rig import Rig
-from qualify.rig.analysis import locked_torque_per_volt, zero_order_hold
+from qualify.rig.analysis import (
+    amplifier_response,
+    locked_torque_per_volt,
+    torque_readout_response,
+    zero_order_hold,
+)
 from qualify.sim import Scenario, SimOptions, simulate
 from qualify.sim.simulate import TorqueReference
 from qualify.sinks.files import atomic_write, file_entry, write_json
@@ -89,13 +102,18 @@ def build(data: dict[str, Any]) -> tuple[Rig, Any, Scenario, SimOptions, RunCont
         open_loop_frequency = controller.frequency_Hz
         # u is the held sine: its fundamental carries the hold's half-sample delay
         hold = zero_order_hold(open_loop_frequency, 1.0 / options.control_rate_Hz)
-        analytic = locked_torque_per_volt(rig, open_loop_frequency) * hold
+        analytic = (
+            locked_torque_per_volt(rig, open_loop_frequency)
+            * hold
+            * amplifier_response(rig, open_loop_frequency)
+        )
     context = RunContext(
         reference_frequency_Hz=reference.frequency_Hz if reference else None,
         reject_Hz=reject,
         voltage_limit_V=rig.loading_motor.voltage_limit_V,
         open_loop_frequency_Hz=open_loop_frequency,
         analytic_torque_per_volt=analytic,
+        sensor_response=torque_readout_response(rig, open_loop_frequency or 0.0),
     )
     return rig, controller, scenario, options, context
 
@@ -122,10 +140,12 @@ def judge(
     results = []
     for criterion in data["criteria"]:
         ctx = context
+        reading = criterion["reading"]
         if criterion["metric"] == "surplus_suppression_pct" and baseline is not None:
             w = window(baseline, criterion["start_s"], criterion["end_s"])
-            peak = float((w.torque_load_Nm - w.torque_ref_Nm).abs().max())
-            ctx = RunContext(**{**context.__dict__, "baseline_surplus_peak_Nm": peak})
+            torque = w[READINGS[reading]["torque"]]
+            peak = float((torque - w.torque_ref_Nm).abs().max())
+            ctx = replace(context, baseline_surplus_peak_Nm=peak)
         result = evaluate(
             criterion["id"],
             criterion["metric"],
@@ -134,6 +154,7 @@ def judge(
             criterion["end_s"],
             signals,
             ctx,
+            reading,
         )
         results.append(result.as_dict())
     return results
@@ -174,7 +195,7 @@ def execute_run(
         criteria = judge(data, signals, baseline, context)
         stored = time.perf_counter()
         if baseline is not None:
-            columns = ["time_s", "torque_ref_Nm", "torque_load_Nm"]
+            columns = ["time_s", "torque_ref_Nm", "torque_load_Nm", "torque_meas_Nm"]
             _write_parquet(directory / BASELINE_FILE, baseline[columns])
         rate = data["simulation"]["control_rate_Hz"]
         stored_every = round(rate / (data["simulation"].get("storage_rate_Hz") or rate))

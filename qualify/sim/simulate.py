@@ -36,12 +36,19 @@ from qualify.rig.plant import (
     plant_constants,
     stored_energy,
 )
+from qualify.rig.sensors import sensor_constants
 from qualify.sim.kernel import (
     STATUS_BAD_CONTROL,
     STATUS_OK,
     STATUS_OUT_OF_BOUNDS,
     kernel_workspace,
     run_kernel,
+)
+from qualify.sim.measure import (
+    N_NOISE,
+    NOISE_ACTUATOR_CURRENT,
+    NOISE_MOTOR_CURRENT,
+    NOISE_TORQUE,
 )
 from qualify.sim.signals import N_SIGNALS, SIGNAL_NAMES
 
@@ -102,13 +109,14 @@ class EnergyBalance:
 
 @dataclass
 class SimulationResult:
-    """Signals on the control grid, the energy balance, and how the run was integrated."""
+    """Signals on the control grid, the energy balance, how the run was integrated, and the
+    torque controller's internal state at the end (e.g. learned fuzzy weights)."""
 
     signals: pd.DataFrame
     energy: EnergyBalance
     control_period_s: float
     substeps: int
-    final_state: dict[str, float] = field(default_factory=dict)
+    controller_state: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
     @property
     def step_s(self) -> float:
@@ -242,10 +250,7 @@ def simulate(
         prescribed_angle = _sampled("profile command", angle, stage_t.size)
         prescribed_speed = _sampled("profile rate", speed, stage_t.size)
 
-    noise_std = rig.sensors.torque_noise_std_Nm
-    torque_noise = np.zeros(0)
-    if noise_std > 0:
-        torque_noise = noise_std * np.random.default_rng(options.seed).standard_normal(n_steps)
+    noise = sensor_noise(rig, n_steps, options.seed)
 
     x = np.zeros(N_STATES)
     th_a_start = prescribed_angle[0] if mode == ACTUATOR_PRESCRIBED else 0.0
@@ -253,12 +258,14 @@ def simulate(
     stored_start = stored_energy(x, mode, th_a_start, p)
     # every element is written by the kernel before it is read (a diverged run raises instead)
     out = np.empty((N_SIGNALS + len(controller.diagnostics), n_steps))
+    controller_state = controller.initial_state()
     status, k_stop, state_index = run_kernel(
         p,
+        sensor_constants(rig, dt),
         servo_constants(rig.actuator),
         controller.kind,
         controller.parameters(dt),
-        controller.initial_state(),
+        controller_state,
         mode,
         dt,
         n_sub,
@@ -268,10 +275,10 @@ def simulate(
         reference.gain,
         prescribed_angle,
         prescribed_speed,
-        torque_noise,
+        noise,
         x,
         out,
-        kernel_workspace(len(controller.diagnostics)),
+        kernel_workspace(len(controller.diagnostics), rig.timing.computation_delay_samples),
     )
     if status != STATUS_OK:
         raise _divergence(status, k_stop, state_index, dt)
@@ -291,8 +298,19 @@ def simulate(
         energy=energy,
         control_period_s=dt,
         substeps=n_sub,
-        final_state=dict(zip(STATE_NAMES, x.tolist(), strict=True)),
+        controller_state=controller_state,
     )
+
+
+def sensor_noise(rig: Rig, n_steps: int, seed: int) -> np.ndarray:
+    """The sensors' noise table (channels x steps) drawn from ``seed``; no columns if noiseless."""
+    stds = np.zeros(N_NOISE)
+    stds[NOISE_TORQUE] = rig.sensors.torque.noise_std_Nm
+    stds[NOISE_MOTOR_CURRENT] = stds[NOISE_ACTUATOR_CURRENT] = rig.sensors.current.noise_std_A
+    if not np.any(stds > 0.0):
+        return np.zeros((N_NOISE, 0))
+    rng = np.random.default_rng(seed)
+    return stds[:, None] * rng.standard_normal((N_NOISE, n_steps))
 
 
 def _torque_reference(

@@ -2,12 +2,13 @@
 
 One recording per run (recording id = run id, application id per campaign):
 
-    /torque             T_r, T_L, T_L measured [Nm]     /torque/error     T_L - T_r [Nm]
-    /actuator           theta_cmd, theta_a [deg]          /actuator/error   [deg]
+    /torque             T_r, T_L, T_L measured [Nm]     /torque/error     true and measured [Nm]
+    /actuator           theta_cmd, theta_a true and measured [deg]    /actuator/error   [deg]
     /actuator/drive     omega_a [deg/s], i_a [A], v_a [V]
-    /loading_motor      theta_m [deg], omega_m [rad/s], i_q, i_d [A], v_q [V]
+    /loading_motor      theta_m [deg], omega_m true and estimated [rad/s], i_q, i_d [A], v_q [V]
+    /drive_limits       current limit in force, I^2 t RMS [A], current / voltage limited (0/1)
     /friction           T_f [Nm], z [rad]
-    /controller         u [V] and the controller's diagnostics
+    /controller         u computed and applied [V], and the controller's diagnostics
     /limits/{torque,actuator}/<criterion>       the limit of absolute-unit criteria, +-
     /criteria                                   a text log entry at each criterion's worst time
     /meta/{run,specification}                   static documents
@@ -79,13 +80,20 @@ GROUPS: dict[str, tuple[Series, ...]] = {
         Series("T_L [Nm]", "torque_load_Nm"),
         Series("T_L measured [Nm]", "torque_meas_Nm"),
     ),
-    "/torque/error": (Series("T_L - T_r [Nm]", "torque_load_Nm", "torque_ref_Nm"),),
+    "/torque/error": (
+        Series("T_L - T_r [Nm]", "torque_load_Nm", "torque_ref_Nm"),
+        Series("T_L measured - T_r [Nm]", "torque_meas_Nm", "torque_ref_Nm"),
+    ),
     "/actuator": (
         Series("theta_cmd [deg]", "theta_cmd_rad", factor=DEG_PER_RAD),
         Series("theta_a [deg]", "theta_a_rad", factor=DEG_PER_RAD),
+        Series("theta_a measured [deg]", "theta_a_meas_rad", factor=DEG_PER_RAD),
     ),
     "/actuator/error": (
         Series("theta_a - theta_cmd [deg]", "theta_a_rad", "theta_cmd_rad", DEG_PER_RAD),
+        Series(
+            "theta_a measured - theta_cmd [deg]", "theta_a_meas_rad", "theta_cmd_rad", DEG_PER_RAD
+        ),
     ),
     "/actuator/drive": (
         Series("omega_a [deg/s]", "omega_a_rad_s", factor=DEG_PER_RAD),
@@ -95,6 +103,7 @@ GROUPS: dict[str, tuple[Series, ...]] = {
     "/loading_motor": (
         Series("theta_m [deg]", "theta_m_rad", factor=DEG_PER_RAD),
         Series("omega_m [rad/s]", "omega_m_rad_s"),
+        Series("omega_m estimated [rad/s]", "omega_m_est_rad_s"),
         Series("i_q [A]", "i_q_A"),
         Series("i_d [A]", "i_d_A"),
         Series("v_q [V]", "v_q_V"),
@@ -103,7 +112,13 @@ GROUPS: dict[str, tuple[Series, ...]] = {
         Series("T_f [Nm]", "friction_Nm"),
         Series("z [rad]", "bristle_z_rad"),
     ),
-    "/controller": (Series("u [V]", "u_V"),),
+    "/drive_limits": (
+        Series("current limit [A]", "current_limit_A"),
+        Series("I2t RMS [A]", "i2t_rms_A"),
+        Series("current limited", "current_limited"),
+        Series("voltage limited", "voltage_limited"),
+    ),
+    "/controller": (Series("u [V]", "u_V"), Series("u applied [V]", "u_applied_V")),
 }
 
 
@@ -288,6 +303,7 @@ def blueprint() -> rrb.Blueprint:
                 rrb.TimeSeriesView(name="Actuator drive", origin="/actuator/drive"),
                 rrb.TimeSeriesView(name="Loading motor", origin="/loading_motor"),
                 rrb.TimeSeriesView(name="Friction", origin="/friction"),
+                rrb.TimeSeriesView(name="Drive limits", origin="/drive_limits"),
                 rrb.TextLogView(name="Criteria (worst points)", origin="/criteria"),
                 rrb.TextDocumentView(name="Run", origin="/meta/run"),
             ),
