@@ -168,3 +168,25 @@ def test_a_diverging_run_is_an_error_and_the_others_go_on(tmp_path: Path, capsys
     verdict, diagnosis = verdicts["bandwidth_Hz=20000"]
     assert verdict == "error" and "outside RK4's stability region" in diagnosis
     assert document["verdict"] == "error" and status == 1
+
+
+def test_drive_metrics_of_known_currents_and_limit_flags() -> None:
+    """i_q = 10 sin: RMS 10/sqrt(2); i_d = 2: copper loss R (50 + 4); flags set on a fifth."""
+    i_q = 10 * np.sin(2 * np.pi * 5 * T)
+    flag = (T < 0.4).astype(float)
+    rms = np.full_like(T, 6.0)
+    rms[1500] = 9.0
+    signals = frame(
+        i_q_A=i_q,
+        i_d_A=np.full_like(T, 2.0),
+        current_limited=flag,
+        voltage_limited=1.0 - flag,
+        i2t_rms_A=rms,
+    )
+    context = RunContext(resistance_ohm=7.5, continuous_current_A=12.0)
+    assert value("current_rms_A", signals) == pytest.approx(10 / math.sqrt(2), rel=1e-9)
+    assert value("copper_loss_W", signals, context) == pytest.approx(7.5 * (50 + 4), rel=1e-9)
+    assert value("current_limit_time_pct", signals) == pytest.approx(20.0)
+    assert value("voltage_limit_time_pct", signals) == pytest.approx(80.0)
+    use = evaluate("X", "thermal_use_pct", 100.0, 0.0, None, signals, context)
+    assert use.value == pytest.approx(100 * (9 / 12) ** 2) and use.time_s == pytest.approx(1.5)

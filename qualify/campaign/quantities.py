@@ -26,6 +26,10 @@ UNITS: dict[str, tuple[str, float]] = {
     "V": ("voltage", 1.0),
     "mV": ("voltage", 1e-3),
     "Hz": ("frequency", 1.0),
+    "A": ("current", 1.0),
+    "mA": ("current", 1e-3),
+    "W": ("power", 1.0),
+    "kW": ("power", 1e3),
 }
 _QUANTITY = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*([A-Za-z%]+)\s*$")
 

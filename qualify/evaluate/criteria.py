@@ -40,6 +40,8 @@ class RunContext:
     reject_Hz: tuple[float, ...] = ()  # disturbance frequencies kept out of phasor fits
     baseline_surplus_peak_Nm: float | None = None  # uncompensated loading motor, same window
     voltage_limit_V: float = math.inf  # the drive's, for saturation time
+    continuous_current_A: float = math.inf  # the drive's continuous rating (I^2 t foldback)
+    resistance_ohm: float = 0.0  # the loading motor's winding, for its copper loss
     open_loop_frequency_Hz: float | None = None  # of a sinusoidal open-loop amplifier input
     analytic_torque_per_volt: complex | None = None  # the rig's T_L/u there, by analysis
     sensor_response: complex = 1.0  # the torque read-out's gain there (measured over true)
@@ -177,6 +179,22 @@ def _saturation(w: pd.DataFrame, ctx: RunContext) -> MetricValue:
     return MetricValue(100.0 * float(np.mean(saturated)))
 
 
+def _share_of_time(flag: str) -> Compute:
+    return lambda w, c: MetricValue(100.0 * float(np.mean(w[flag].to_numpy() > 0.5)))
+
+
+def _copper_loss(w: pd.DataFrame, ctx: RunContext) -> MetricValue:
+    i_q, i_d = w.i_q_A.to_numpy(), w.i_d_A.to_numpy()
+    return MetricValue(ctx.resistance_ohm * float(np.mean(i_q * i_q + i_d * i_d)))
+
+
+def _thermal_use(w: pd.DataFrame, ctx: RunContext) -> MetricValue:
+    rms = w.i2t_rms_A.to_numpy()
+    worst = int(np.argmax(rms))
+    value = 100.0 * (rms[worst] / ctx.continuous_current_A) ** 2
+    return MetricValue(value, float(w.time_s.iloc[worst]))
+
+
 METRICS: dict[str, Metric] = {
     m.name: m
     for m in [
@@ -277,6 +295,42 @@ METRICS: dict[str, Metric] = {
             "max",
             "share of the window with the drive's voltage at its limit",
             _saturation,
+        ),
+        Metric(
+            "voltage_limit_time_pct",
+            "%",
+            "max",
+            "share of the window in which the amplifier's voltage limit clips its command",
+            _share_of_time("voltage_limited"),
+        ),
+        Metric(
+            "current_limit_time_pct",
+            "%",
+            "max",
+            "share of the window in which the drive's current limit clips its command",
+            _share_of_time("current_limited"),
+        ),
+        Metric(
+            "current_rms_A",
+            "A",
+            "max",
+            "RMS of the loading motor's q-axis current",
+            lambda w, c: MetricValue(_rms(w.i_q_A.to_numpy())),
+        ),
+        Metric(
+            "copper_loss_W",
+            "W",
+            "max",
+            "mean copper loss R (i_q^2 + i_d^2) of the loading motor",
+            _copper_loss,
+        ),
+        Metric(
+            "thermal_use_pct",
+            "%",
+            "max",
+            "peak of the drive's I^2 t state in % of its continuous rating squared "
+            "(100: the limit folds back to the continuous current)",
+            _thermal_use,
         ),
     ]
 }

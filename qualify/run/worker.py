@@ -111,6 +111,8 @@ def build(data: dict[str, Any]) -> tuple[Rig, Any, Scenario, SimOptions, RunCont
         reference_frequency_Hz=reference.frequency_Hz if reference else None,
         reject_Hz=reject,
         voltage_limit_V=rig.loading_motor.voltage_limit_V,
+        continuous_current_A=rig.loading_motor.continuous_current_A,
+        resistance_ohm=rig.loading_motor.resistance_ohm,
         open_loop_frequency_Hz=open_loop_frequency,
         analytic_torque_per_volt=analytic,
         sensor_response=torque_readout_response(rig, open_loop_frequency or 0.0),
