@@ -29,7 +29,7 @@ from __future__ import annotations
 from typing import ClassVar, Literal
 
 import numpy as np
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from qualify.control.fuzzy import (
     MAX_INPUTS,
@@ -74,8 +74,9 @@ SMC_KIND = 2
     _P_ADAPT,
     _P_COMPENSATE,
     _P_RULES,
-) = range(16)
-_P_LAYOUT = 16
+    _P_REFERENCE,
+) = range(17)
+_P_LAYOUT = 17
 _SCRATCH = MAX_INPUTS * MAX_SETS
 DIAGNOSTICS = ("sliding_Nm_s", "fuzzy_estimate_Nm_s2", "measured_term_Nm_s2", "torque_error_Nm")
 
@@ -93,6 +94,11 @@ class SlidingMode(TorqueController):
     )
     compensate_measured: bool = Field(
         True, description="Feed the measurable part of f forward (off: the seed's plain law)."
+    )
+    reference_feedforward: bool = Field(
+        True,
+        description="Use the reference's derivatives (model inversion); off: feedback on the "
+        "torque error alone (dT_r and d2T_r taken as 0), to measure the feedback bandwidth.",
     )
     output_limit_V: Positive = Field(30.0, description="Clamp on u [V] (k_u u = 300 V).")
 
@@ -115,7 +121,7 @@ class SlidingMode(TorqueController):
     def parameters(self, control_period_s: float) -> np.ndarray:
         """Flat parameter vector of the compiled law (no fuzzy term)."""
         tail = [0.0, 0.0, 0.0, self.output_limit_V, 0.0, 0.0, float(self.compensate_measured), 0.0]
-        return np.array([*self._base_parameters(), *tail, 0.0])
+        return np.array([*self._base_parameters(), *tail, float(self.reference_feedforward)])
 
 
 class AdaptiveFuzzySlidingMode(SlidingMode):
@@ -138,6 +144,21 @@ class AdaptiveFuzzySlidingMode(SlidingMode):
     weight_bound_Nm_s2: Positive = Field(
         5.0e5, description="Projection bound on each fuzzy weight [Nm/s^2]."
     )
+    initial_weights_Nm_s2: list[float] | None = Field(
+        None,
+        description="Fuzzy weights at t = 0, one per rule (default 0); with adaptation off, "
+        "weights learned in another run replayed frozen.",
+    )
+
+    @model_validator(mode="after")
+    def _one_weight_per_rule(self) -> AdaptiveFuzzySlidingMode:
+        given = self.initial_weights_Nm_s2
+        if given is not None and len(given) != self.fuzzy.rules:
+            raise ValueError(
+                f"initial_weights_Nm_s2: expected {self.fuzzy.rules} weights (one per rule), "
+                f"got {len(given)}"
+            )
+        return self
 
     kind: ClassVar[int] = AFSMC_KIND
 
@@ -152,12 +173,20 @@ class AdaptiveFuzzySlidingMode(SlidingMode):
             float(self.adaptation),
             float(self.compensate_measured),
             float(self.fuzzy.rules),
+            float(self.reference_feedforward),
         ]
         return np.concatenate([self._base_parameters(), tail, self.fuzzy.layout()])
 
     def initial_state(self) -> np.ndarray:
-        """Fuzzy weights (zero), the basis, and scratch memberships."""
-        return np.zeros(2 * self.fuzzy.rules + _SCRATCH)
+        """Fuzzy weights (zero unless given), the basis, and scratch memberships."""
+        state = np.zeros(2 * self.fuzzy.rules + _SCRATCH)
+        if self.initial_weights_Nm_s2 is not None:
+            state[: self.fuzzy.rules] = self.initial_weights_Nm_s2
+        return state
+
+    def learned_weights(self, final_state: np.ndarray) -> list[float]:
+        """The fuzzy weights in a run's final controller state."""
+        return final_state[: self.fuzzy.rules].tolist()
 
 
 @jit
@@ -171,8 +200,9 @@ def sliding_mode_step(
     torque = measurement[M_TORQUE]
     omega_a = measurement[M_OMEGA_A]
     torque_rate = K_s * (measurement[M_OMEGA_M] - omega_a)
+    reference = params[_P_REFERENCE]  # 1: the reference's derivatives are used, 0: not
     e = torque - measurement[M_TORQUE_REF]
-    de = torque_rate - measurement[M_TORQUE_REF_RATE]
+    de = torque_rate - reference * measurement[M_TORQUE_REF_RATE]
     s = de + lam * e
 
     f_measured = 0.0
@@ -196,7 +226,7 @@ def sliding_mode_step(
         a * torque_rate
         + f_measured
         + f_fuzzy
-        + measurement[M_TORQUE_REF_ACCEL]
+        + reference * measurement[M_TORQUE_REF_ACCEL]
         - lam * de
         - params[_P_KD] * s
         - params[_P_W] * sat
