@@ -302,8 +302,8 @@ def case_study_report() -> str:
     kp, ki = tuned_pi()
     ideal = tracking_row("ideal", run_case_study(CONTROLLERS["AFSMC"], Rig.ideal()))
     lines += [
-        f"tuned PI: MIGO on the nominal model, max sensitivity <= {MAX_SENSITIVITY:g}: kp = {kp:.4g} V/Nm, "
-        f"ki = {ki:.4g} V/(Nm s)",
+        f"tuned PI: MIGO on the nominal model, max sensitivity <= {MAX_SENSITIVITY:g}: "
+        f"kp = {kp:.4g} V/Nm, ki = {ki:.4g} V/(Nm s)",
         f"AFSMC with ideal sensing (rigs/ideal_rig.yaml): torque RMS {ideal.torque_rms_pct:.4f} "
         f"%, max {ideal.torque_max_pct:.4f} %",
         f"position limits: RMS <= {POSITION_RMS_LIMIT_DEG} deg, "
