@@ -27,6 +27,7 @@ from qualify import __version__
 from qualify.errors import QualifyError
 from qualify.evaluate.criteria import METRICS
 from qualify.evaluate.metrics import phasor
+from qualify.rig.params import Rig, idealisations
 from qualify.sinks.files import atomic_write, read_json, sha256_of
 from qualify.sinks.plots import Band, Chart, Series, histogram, render
 from qualify.sinks.recording import RECORDING_FILE, layout_file
@@ -254,7 +255,7 @@ def _bode(document: dict[str, Any], folder: Path) -> list[str]:
         signals = pd.read_parquet(path)
         window = signals[signals.time_s >= settle_s]
         t = window.time_s.to_numpy()
-        ratio = phasor(t, window.torque_load_Nm.to_numpy(), frequency) / phasor(
+        ratio = phasor(t, window.torque_meas_Nm.to_numpy(), frequency) / phasor(
             t, window.torque_ref_Nm.to_numpy(), frequency
         )
         by_controller.setdefault(run["parameters"].get("controller", "run"), []).append(
@@ -264,7 +265,7 @@ def _bode(document: dict[str, Any], folder: Path) -> list[str]:
         return []
     gains, phases = [], []
     for name, points in by_controller.items():
-        points.sort()
+        points.sort(key=lambda point: point[0])  # Monte Carlo draws share frequencies
         f = np.array([p[0] for p in points])
         h = np.array([p[1] for p in points])
         gains.append(Series(f, np.abs(h), name, markers=True))
@@ -351,6 +352,7 @@ def render_campaign_page(folder: Path) -> Path:
                 "worst_text": _num(worst, s["unit"])
                 + (f" ({s['worst_run']})" if s.get("worst_run") else ""),
                 "margin_text": _num(margin, s["unit"]),
+                "reading": c.get("reading", "true"),  # results written before readings: true
             }
         )
     parameter_names = sorted({k for r in runs for k in r.get("parameters", {})})
@@ -418,6 +420,8 @@ def render_campaign_page(folder: Path) -> Path:
     total = sum(f["size"] for f in manifest)
     env = _environment()
     report_id = f"{name}-{provenance['campaign_sha256'][:8]}-{provenance['date_utc'][:10]}"
+    rig = document.get("configuration", {}).get("rig")
+    idealised = idealisations(Rig.model_validate(rig)) if rig is not None else []
     html = env.get_template("campaign.html").render(
         campaign=document["campaign"],
         report_id=report_id,
@@ -431,6 +435,7 @@ def render_campaign_page(folder: Path) -> Path:
         parameter_names=parameter_names,
         histograms=histograms,
         bode=_bode(document, folder),
+        idealisations=idealised,
         deviations=[r for r in runs if r["verdict"] == "error" and r.get("error")],
         configuration=configuration,
         manifest=manifest[:MANIFEST_ON_INDEX],
