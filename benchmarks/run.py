@@ -6,8 +6,10 @@ Writes ``bench/results.json`` and prints a table. Measured now:
   simulation, with the compiled kernel loaded from numba's on-disk cache;
 - ``single_run_rtf``: simulated seconds per wall second of one 10 s run of the
   full coupled rig: the seed's case study (actuator under test with its servo,
-  LuGre friction on, the AFSMC at 10 kHz, 10 Nm/deg load), median of the runs
-  timed over a few seconds.
+  LuGre friction on, the AFSMC at 10 kHz, 10 Nm/deg load) on the realistic rig
+  with its measurement chain, median of the runs timed over a few seconds;
+  ``measurement_chain_cost_ratio``: its wall time over the same run with ideal
+  sensing (``Rig.ideal()``), timed in the same process.
 - ``report_1000``: the HTML report of a 1000-run campaign (1 s runs, no
   logging): render time per run on 2 workers, size of the campaign's
   index.html, and its load time in headless Chromium when available.
@@ -74,7 +76,7 @@ def cold_start_s() -> float:
     return float(out.stdout.decode().strip().splitlines()[-1])
 
 
-def single_run_wall_s() -> list[float]:
+def single_run_wall_s(rig: Rig | None = None) -> list[float]:
     """Wall times of full coupled 10 s runs for SINGLE_RUN_WINDOW_S, after one not counted
     (the first 10 s run in a process takes 50-60 ms instead of 31-35: its 18 MB signal
     table's first touch and huge pages; ``cold_start_s`` measures a first run).
@@ -85,12 +87,13 @@ def single_run_wall_s() -> list[float]:
     """
     scenario = case_study_scenario()
     controller = AdaptiveFuzzySlidingMode()
-    simulate(Rig(), controller, scenario)
+    rig = rig or Rig()
+    simulate(rig, controller, scenario)
     times: list[float] = []
     window_start = time.perf_counter()
     while time.perf_counter() - window_start < SINGLE_RUN_WINDOW_S:
         start = time.perf_counter()
-        simulate(Rig(), controller, scenario)
+        simulate(rig, controller, scenario)
         times.append(time.perf_counter() - start)
     return times
 
@@ -258,6 +261,7 @@ def main() -> None:
     cold = cold_start_s()
     walls = single_run_wall_s()
     median = statistics.median(walls)
+    ideal_median = statistics.median(single_run_wall_s(Rig.ideal()))
     campaign_10 = logged_campaign(10)
     campaign = logged_campaign()
     campaign_1000 = logged_campaign(1000)
@@ -275,6 +279,8 @@ def main() -> None:
         "single_run_rtf": DURATION_S / median,
         "single_run_wall_s": median,
         "single_run_wall_s_all": walls,
+        "single_run_ideal_sensing_wall_s": ideal_median,
+        "measurement_chain_cost_ratio": median / ideal_median,
         "cold_start_s": cold,
         "campaign_100": campaign,
         "campaign_1000": campaign_1000,
@@ -297,6 +303,8 @@ def main() -> None:
     print(f"{'real-time factor [sim s / wall s]':<34} {results['single_run_rtf']:>12.1f}")
     spread = f"{min(walls):.4f} {max(walls):.4f}"
     print(f"{'  runs timed; fastest, slowest [s]':<34} {len(walls):>5} {spread}")
+    chain = results["measurement_chain_cost_ratio"]
+    print(f"{'  against ideal sensing (x time)':<34} {chain:>12.3f}")
     print(f"{'cold start + one run, cached [s]':<34} {cold:>12.3f}")
     print(f"{'100-run campaign, 2 workers [s]':<34} {campaign['wall_s']:>12.2f}")
     for key in ("simulate_s", "store_s", "log_s"):
