@@ -3,14 +3,18 @@ PYTHON ?= python3
 VENV   := .venv
 PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
+LOG    := $(VENV)/install.log
 
 .PHONY: qualify test bench lint format clean browser
 
+# pip's output goes to $(LOG), shown only when the set-up fails.
 $(STAMP): pyproject.toml
-	$(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -e '.[dev]'
-	touch $(STAMP)
+	@echo "setting up $(VENV) (pip's log: $(LOG))"
+	@$(PYTHON) -m venv $(VENV)
+	@{ $(PY) -m pip install --quiet --upgrade pip && \
+	   $(PY) -m pip install --quiet -e '.[dev]'; } >$(LOG) 2>&1 || \
+	  { cat $(LOG); echo "set-up failed: the pip log above is in $(LOG)"; exit 1; }
+	@touch $(STAMP)
 
 qualify: $(STAMP)
 	$(VENV)/bin/qualify run campaigns/*.yaml --out reports --exit-zero
@@ -18,11 +22,9 @@ qualify: $(STAMP)
 test: $(STAMP) browser
 	$(PY) -m pytest
 
-# The report tests drive Debian's Chromium (Playwright never downloads a browser here).
-browser:
-	@command -v chromium >/dev/null 2>&1 || { \
-	  echo "installing chromium for the report tests (apt-get)"; \
-	  apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium; }
+# The report tests' browser: the system's, Playwright's cache, else installed (one line says which).
+browser: $(STAMP)
+	@$(PY) scripts/find_browser.py
 
 bench: $(STAMP)
 	$(PY) -m benchmarks.run
@@ -36,5 +38,5 @@ format: $(STAMP)
 	$(VENV)/bin/ruff format .
 
 clean:
-	rm -rf $(VENV) reports bench test-artifacts .pytest_cache .ruff_cache
+	rm -rf $(VENV) reports bench test-artifacts .pytest_cache .ruff_cache build
 	find . -name __pycache__ -prune -exec rm -rf {} +

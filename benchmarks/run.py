@@ -2,6 +2,9 @@
 
 Writes ``bench/results.json`` and prints a table. Measured now:
 
+- ``cli_start_s``: the command line's start-up, a fresh process each time (best
+  of 5): ``qualify --help``, ``--version``, ``list`` and ``validate`` of the
+  case study (targets: 0.3 s for help, 1 s for validate);
 - ``cold_start_s``: a fresh interpreter importing qualify and running a short
   simulation, with the compiled kernel loaded from numba's on-disk cache;
 - ``single_run_rtf``: simulated seconds per wall second of one 10 s run of the
@@ -72,6 +75,28 @@ def cold_start_s() -> float:
     subprocess.run([sys.executable, "-c", COLD_START], check=True, capture_output=True)
     out = subprocess.run([sys.executable, "-c", COLD_START], check=True, capture_output=True)
     return float(out.stdout.decode().strip().splitlines()[-1])
+
+
+CLI_COMMANDS = {
+    "help": ["--help"],
+    "version": ["--version"],
+    "list": ["list"],
+    "validate": ["validate", "campaigns/case_study.yaml"],
+}
+
+
+def cli_start_s(repeats: int = 5) -> dict[str, float]:
+    """Best wall time of each quick command of ``qualify``, each in a fresh process."""
+    command = str(Path(sys.executable).with_name("qualify"))
+    best = {}
+    for name, args in CLI_COMMANDS.items():
+        times = []
+        for _ in range(repeats):
+            start = time.perf_counter()
+            subprocess.run([command, *args], check=True, capture_output=True)
+            times.append(time.perf_counter() - start)
+        best[name] = min(times)
+    return best
 
 
 def single_run_wall_s() -> list[float]:
@@ -169,15 +194,17 @@ monte_carlo:
 
 
 def _browser_load_s(page: Path) -> float | None:
-    """Seconds until the load event of a page in headless Chromium (None without Chromium)."""
-    chromium = Path("/usr/bin/chromium")
-    if not chromium.exists():
+    """Seconds until the load event of a page in headless Chromium (None without a browser)."""
+    from scripts.find_browser import find_browser
+
+    found = find_browser()
+    if found is None:
         return None
     from playwright.sync_api import sync_playwright
 
     with sync_playwright() as p:
         browser = p.chromium.launch(
-            executable_path=str(chromium), args=["--no-sandbox", "--disable-gpu"]
+            executable_path=found[0], args=["--no-sandbox", "--disable-gpu"]
         )
         tab = browser.new_page()
         start = time.perf_counter()
@@ -255,6 +282,7 @@ def dask_overhead() -> dict[str, float] | None:
 
 def main() -> None:
     """Run the benchmarks, print a table, write bench/results.json."""
+    cli = cli_start_s()
     cold = cold_start_s()
     walls = single_run_wall_s()
     median = statistics.median(walls)
@@ -275,6 +303,7 @@ def main() -> None:
         "single_run_rtf": DURATION_S / median,
         "single_run_wall_s": median,
         "single_run_wall_s_all": walls,
+        "cli_start_s": cli,
         "cold_start_s": cold,
         "campaign_100": campaign,
         "campaign_1000": campaign_1000,
@@ -298,6 +327,8 @@ def main() -> None:
     spread = f"{min(walls):.4f} {max(walls):.4f}"
     print(f"{'  runs timed; fastest, slowest [s]':<34} {len(walls):>5} {spread}")
     print(f"{'cold start + one run, cached [s]':<34} {cold:>12.3f}")
+    for name, args in CLI_COMMANDS.items():
+        print(f"{'qualify ' + ' '.join(args[:1]) + ' [s]':<34} {cli[name]:>12.3f}")
     print(f"{'100-run campaign, 2 workers [s]':<34} {campaign['wall_s']:>12.2f}")
     for key in ("simulate_s", "store_s", "log_s"):
         print(f"{'  summed over runs: ' + key:<34} {campaign[key]:>12.2f}")

@@ -1,55 +1,57 @@
 """The ``qualify`` command line.
 
-    qualify run CAMPAIGN.yaml... [--out DIR] [--jobs N] [--resume] [--executor dask]
-    qualify validate CAMPAIGN.yaml...
+    qualify run CAMPAIGN... [--out DIR] [--jobs N] [--resume] [--executor dask]
+    qualify validate CAMPAIGN...
     qualify judge DIR [--campaign FILE]
     qualify view DIR [--run ID]
     qualify report DIR
+    qualify init NAME
     qualify schema
     qualify list
     qualify demo | case-study
 
+A CAMPAIGN is a file, or the name of a shipped campaign (``qualify list``).
 Exit status: 0 all pass, 1 a criterion failed or a run errored, 2 invalid
-input or usage. User mistakes are one clear message on stderr, never a
-traceback.
+input or usage, 130 interrupted. User mistakes are one clear message on
+stderr, never a traceback. Each command imports what it needs when it runs,
+so ``--help``, ``--version``, ``list`` and ``validate`` load no compiled code.
 """
 
 from __future__ import annotations
 
 import argparse
-import json
-import math
 import os
+import signal
 import sys
 import time
 from pathlib import Path
 
-import numpy as np
-
 from qualify import __version__
 from qualify.errors import QualifyError
-from qualify.profiles import MultiSineProfile, SineComponent
 
-EXIT_PASS, EXIT_FAIL, EXIT_INVALID = 0, 1, 2
-SHIPPED = Path(__file__).resolve().parent.parent / "campaigns"
-
-# A smooth deflection history with reversals: 6 deg at 0.7 Hz plus 2 deg at 3.1 Hz.
-DEMO_PROFILE = MultiSineProfile(
-    components=[
-        SineComponent(amplitude_deg=6.0, frequency_Hz=0.7),
-        SineComponent(amplitude_deg=2.0, frequency_Hz=3.1),
-    ]
-)
+EXIT_PASS, EXIT_FAIL, EXIT_INVALID, EXIT_INTERRUPTED = 0, 1, 2, 130
 
 
 def _demo(args: argparse.Namespace) -> int:
+    import math
+
+    import numpy as np
+
     from qualify.control import OpenLoop
+    from qualify.profiles import MultiSineProfile, SineComponent
     from qualify.rig import Rig
     from qualify.sim import Scenario, simulate
     from qualify.units import DEG_PER_RAD
 
-    scenario = Scenario(duration_s=args.duration_s, actuator="coupled", profile=DEMO_PROFILE)
-    simulate(Rig(), OpenLoop(), Scenario(duration_s=0.01, profile=DEMO_PROFILE))  # warm-up
+    # A smooth deflection history with reversals: 6 deg at 0.7 Hz plus 2 deg at 3.1 Hz.
+    profile = MultiSineProfile(
+        components=[
+            SineComponent(amplitude_deg=6.0, frequency_Hz=0.7),
+            SineComponent(amplitude_deg=2.0, frequency_Hz=3.1),
+        ]
+    )
+    scenario = Scenario(duration_s=args.duration_s, actuator="coupled", profile=profile)
+    simulate(Rig(), OpenLoop(), Scenario(duration_s=0.01, profile=profile))  # warm-up
     start = time.perf_counter()
     result = simulate(Rig(), OpenLoop(), scenario)
     wall = time.perf_counter() - start
@@ -79,13 +81,22 @@ def _case_study(args: argparse.Namespace) -> int:
     return EXIT_PASS
 
 
+def _campaign_file(path: Path) -> Path:
+    """``path``, or the shipped campaign it names when no such file exists."""
+    if path.exists():
+        return path
+    from qualify.shipped import find_shipped
+
+    return find_shipped(str(path)) or path  # a missing file is reported by the loader
+
+
 def _load_all(paths: list[Path]):
     from qualify.campaign.expand import expand
     from qualify.campaign.loader import load_campaign
 
     loaded = []
     for path in paths:
-        campaign = load_campaign(path)
+        campaign = load_campaign(_campaign_file(path))
         loaded.append((campaign, expand(campaign)))
     names = [c.campaign.campaign.name for c, _ in loaded]
     for name in names:
@@ -109,6 +120,7 @@ def _run(args: argparse.Namespace) -> int:
 
     scheduler = args.scheduler or os.environ.get(SCHEDULER_ENV)
     status = EXIT_PASS
+    summary: list[tuple[str, str, str, str, str]] = []
     for loaded, specs in campaigns:
         executor = args.executor or loaded.campaign.execution.executor
         address = scheduler or loaded.campaign.execution.scheduler
@@ -138,10 +150,27 @@ def _run(args: argparse.Namespace) -> int:
             )
         if outcome.verdict != "pass":
             status = EXIT_FAIL
+        runs = str(sum(counts.values()))
+        report = str(outcome.folder / "index.html")
+        summary.append((outcome.name, runs, verdict, f"{elapsed:.1f}", report))
     from qualify.sinks.report import render_index
 
+    if len(summary) > 1:
+        _print_table(("campaign", "runs", "verdict", "time [s]", "report"), summary)
     print(f"reports: {render_index(args.out)}")
     return EXIT_PASS if args.exit_zero else status
+
+
+def _print_table(header: tuple[str, ...], rows: list[tuple[str, ...]]) -> None:
+    """Columns aligned to their widest cell; numbers right-aligned."""
+    widths = [max(len(row[i]) for row in (header, *rows)) for i in range(len(header))]
+    numeric = [all(row[i].replace(".", "").isdigit() for row in rows) for i in range(len(header))]
+    for row in (header, *rows):
+        cells = [
+            cell.rjust(width) if right else cell.ljust(width)
+            for cell, width, right in zip(row, widths, numeric, strict=True)
+        ]
+        print("  ".join(cells).rstrip())
 
 
 def _judge(args: argparse.Namespace) -> int:
@@ -190,6 +219,8 @@ def _report(args: argparse.Namespace) -> int:
 
 
 def _schema(args: argparse.Namespace) -> int:
+    import json
+
     if args.markdown:
         from qualify.campaign.reference import render_reference
 
@@ -202,13 +233,23 @@ def _schema(args: argparse.Namespace) -> int:
 
 
 def _list(args: argparse.Namespace) -> int:
-    from ruamel.yaml import YAML
+    from qualify.shipped import shipped_campaigns
 
-    for path in sorted(SHIPPED.glob("*.yaml")):
-        document = YAML(typ="safe").load(path.read_text()) or {}
-        description = " ".join(str((document.get("campaign") or {}).get("description", "")).split())
-        print(f"{path.relative_to(SHIPPED.parent)}: {description}")
+    for campaign in shipped_campaigns():
+        print(f"{campaign.name} ({campaign.path.name}): {campaign.description}")
     return EXIT_PASS
+
+
+def _init(args: argparse.Namespace) -> int:
+    from qualify.campaign.starter import write_starter
+
+    for path in write_starter(args.name, Path.cwd()):
+        print(f"wrote {path.name}")
+    print(f"next: qualify validate {args.name.removesuffix('.yaml')}.yaml")
+    return EXIT_PASS
+
+
+CAMPAIGN_HELP = "a campaign file, or a shipped campaign's name (qualify list)"
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -217,7 +258,7 @@ def _parser() -> argparse.ArgumentParser:
     commands = parser.add_subparsers(dest="command", required=True)
 
     run = commands.add_parser("run", help="run campaigns and write their results")
-    run.add_argument("campaigns", nargs="+", type=Path, metavar="CAMPAIGN.yaml")
+    run.add_argument("campaigns", nargs="+", type=Path, metavar="CAMPAIGN", help=CAMPAIGN_HELP)
     run.add_argument("--out", type=Path, default=Path("reports"), help="output folder (reports/)")
     run.add_argument("--jobs", type=int, default=None, help="worker processes (all cores)")
     run.add_argument("--resume", action="store_true", help="keep finished runs, do the rest")
@@ -243,7 +284,7 @@ def _parser() -> argparse.ArgumentParser:
     run.set_defaults(handler=_run)
 
     validate = commands.add_parser("validate", help="check campaign files without running")
-    validate.add_argument("campaigns", nargs="+", type=Path, metavar="CAMPAIGN.yaml")
+    validate.add_argument("campaigns", nargs="+", type=Path, metavar="CAMPAIGN", help=CAMPAIGN_HELP)
     validate.set_defaults(handler=_validate)
 
     judge = commands.add_parser("judge", help="re-evaluate stored runs against the criteria")
@@ -268,6 +309,11 @@ def _parser() -> argparse.ArgumentParser:
     schema.add_argument("--markdown", action="store_true", help="the authoring reference instead")
     schema.set_defaults(handler=_schema)
     commands.add_parser("list", help="list the shipped campaigns").set_defaults(handler=_list)
+    init = commands.add_parser(
+        "init", help="write a commented starting campaign and its rig file here"
+    )
+    init.add_argument("name", metavar="NAME", help="the campaign's name; writes NAME.yaml")
+    init.set_defaults(handler=_init)
 
     demo = commands.add_parser("demo", help="one demonstration simulation of the rig")
     demo.add_argument("--duration-s", type=float, default=10.0, help="simulated time [s]")
@@ -279,22 +325,42 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of the ``qualify`` command."""
-    args = _parser().parse_args(argv)
-    if getattr(args, "jobs", None) is not None and args.jobs < 1:
-        print("qualify: error: --jobs: expected a whole number >= 1", file=sys.stderr)
-        return EXIT_INVALID
+    """Entry point of the ``qualify`` command; Ctrl-C at any point is one line and status 130."""
+    interrupted: list[int] = []
+
+    def on_interrupt(signum: int, frame: object) -> None:
+        interrupted.append(signum)
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGINT, on_interrupt)
+    command = None
     try:
+        args = _parser().parse_args(argv)
+        command = args.command
+        if getattr(args, "jobs", None) is not None and args.jobs < 1:
+            print("qualify: error: --jobs: expected a whole number >= 1", file=sys.stderr)
+            return EXIT_INVALID
         return args.handler(args)
+    except KeyboardInterrupt:
+        return _interrupted(command)
     except QualifyError as exc:
         print(f"qualify: error: {exc}", file=sys.stderr)
         return exc.exit_status
-    except KeyboardInterrupt:
-        print("qualify: interrupted; finished runs are kept (use --resume)", file=sys.stderr)
-        return 130
     except BrokenPipeError:  # the reader went away (qualify ... | head): stop quietly
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return EXIT_PASS
+    except Exception:
+        if interrupted:  # compiled extensions may wrap the interrupt (pydantic-core: SchemaError)
+            return _interrupted(command)
+        raise
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def _interrupted(command: str | None) -> int:
+    kept = "; finished runs are kept (use --resume)" if command == "run" else ""
+    print(f"qualify: interrupted{kept}", file=sys.stderr)
+    return EXIT_INTERRUPTED
 
 
 if __name__ == "__main__":

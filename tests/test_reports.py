@@ -1,4 +1,6 @@
-"""HTML reports checked in a real browser: headless Chromium from the system, driven by Playwright.
+"""HTML reports checked in a real browser: headless Chromium or Chrome, driven by Playwright.
+
+The browser is the one scripts/find_browser.py finds (the system's, else Playwright's cache).
 
 Each page loads from disk with no console errors and no request leaving the file system,
 shows its verdict, criterion table and plots, escapes user text, and prints to PDF.
@@ -10,19 +12,19 @@ from __future__ import annotations
 import json
 import os
 import re
-import shutil
 from pathlib import Path
 
 import pytest
 
 from qualify.cli import main
+from scripts.find_browser import find_browser
 
-CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
+FOUND = find_browser()
 ARTIFACTS = Path(__file__).resolve().parent.parent / "test-artifacts"
-# Outside CI a machine without Chromium skips these; in CI they must run.
+# Outside CI a machine without a browser skips these; in CI they must run.
 pytestmark = pytest.mark.skipif(
-    not Path(CHROMIUM).exists() and not os.environ.get("CI"),
-    reason="needs Debian's chromium (make test installs it)",
+    FOUND is None and not os.environ.get("CI"),
+    reason="needs Chromium or Chrome (make test finds or installs one: scripts/find_browser.py)",
 )
 HOSTILE = '<script>window.pwned = 1</script><b>bold</b> & "quotes"'
 
@@ -59,7 +61,7 @@ def reports(tmp_path_factory) -> Path:
 def browser():
     from playwright.sync_api import sync_playwright
 
-    assert Path(CHROMIUM).exists(), f"{CHROMIUM} is missing: make test installs Debian's chromium"
+    assert FOUND is not None, "no Chromium or Chrome: run python scripts/find_browser.py"
     args = [
         "--no-sandbox",
         "--disable-gpu",
@@ -70,7 +72,7 @@ def browser():
         "--disable-quic",
     ]
     with sync_playwright() as p:
-        instance = p.chromium.launch(executable_path=CHROMIUM, headless=True, args=args)
+        instance = p.chromium.launch(executable_path=FOUND[0], headless=True, args=args)
         yield instance
         instance.close()
 

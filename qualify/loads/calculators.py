@@ -25,18 +25,20 @@ own range otherwise), ISA from -0.5 to 32 km.
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Literal
+from typing import TYPE_CHECKING, Annotated, Literal
 
 import numpy as np
 import pandas as pd
 from pydantic import Field, PrivateAttr
-from scipy.interpolate import RectBivariateSpline
 
 from qualify.errors import QualifyError
 from qualify.fields import Finite, NonNegative, Positive, StrictModel
 from qualify.loads.atmosphere import GAMMA, density, speed_of_sound, temperature_pressure
 from qualify.profiles.base import FlightConditions
 from qualify.units import RAD_PER_DEG
+
+if TYPE_CHECKING:  # scipy is imported when a table is read: validating a campaign needs none
+    from scipy.interpolate import RectBivariateSpline
 
 AngleSource = Literal["commanded", "measured"]
 
@@ -116,6 +118,8 @@ class HingeTable(StrictModel):
 def _read_table(
     path: Path,
 ) -> tuple[RectBivariateSpline, RectBivariateSpline, np.ndarray, np.ndarray]:
+    from scipy.interpolate import RectBivariateSpline
+
     if not path.is_file():
         raise LoadError(f"{path}: hinge-moment table not found")
     frame = pd.read_csv(path, skipinitialspace=True)

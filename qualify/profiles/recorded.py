@@ -25,18 +25,20 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 import pandas as pd
 from pydantic import Field, PrivateAttr
-from scipy.interpolate import CubicSpline
 
 from qualify.errors import QualifyError
 from qualify.fields import StrictModel
 from qualify.profiles.base import Command, FlightConditions
 from qualify.profiles.synthetic import ConstantFlight
 from qualify.units import RAD_PER_DEG
+
+if TYPE_CHECKING:  # scipy is imported when a file is read: validating a campaign needs none
+    from scipy.interpolate import CubicSpline
 
 _UNITS = {
     "time": {"s": 1.0, "ms": 1e-3},
@@ -128,6 +130,8 @@ def _read(path: Path, max_gap_s: float | None) -> _Record:
         raise ProfileError(
             f"{path}:{line}: gap of {steps[gaps[0]]:g} s in the time column (more than {limit:g} s)"
         )
+    from scipy.interpolate import CubicSpline
+
     t = t - t[0]
     channels = {c: CubicSpline(t, v) for c, v in values.items() if c not in _REQUIRED}
     return _Record(

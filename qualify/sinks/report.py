@@ -6,8 +6,9 @@
     <out>/<campaign>/manifest.html        every artifact with size and SHA-256
     <out>/<campaign>/runs/<id>/index.html one page per run with its plots
 
-Templates live in ``templates/`` (Jinja2, autoescaped). Pages need no network:
-styles, scripts and SVG plots are inline.
+Templates live in ``templates/`` (Jinja2, autoescaped), found through
+:mod:`qualify.shipped`. Pages need no network: styles, scripts and SVG plots
+are inline.
 """
 
 from __future__ import annotations
@@ -27,12 +28,12 @@ from qualify import __version__
 from qualify.errors import QualifyError
 from qualify.evaluate.criteria import METRICS
 from qualify.evaluate.metrics import phasor
+from qualify.shipped import TEMPLATES
 from qualify.sinks.files import atomic_write, read_json, sha256_of
 from qualify.sinks.plots import Band, Chart, Series, histogram, render
 from qualify.sinks.recording import RECORDING_FILE, layout_file
 from qualify.units import DEG_PER_RAD
 
-TEMPLATES = Path(__file__).resolve().parent.parent.parent / "templates"
 SIGNALS_FILE = "signals.parquet"
 MANIFEST_ON_INDEX = 60
 _VERDICT_WORDS = {
