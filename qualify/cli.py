@@ -83,7 +83,7 @@ def _case_study(args: argparse.Namespace) -> int:
 
 def _campaign_file(path: Path) -> Path:
     """``path``, or the shipped campaign it names when no such file exists."""
-    if path.exists():
+    if path.is_file():
         return path
     from qualify.shipped import find_shipped
 

@@ -48,7 +48,9 @@ def _install(command: list[str], env: dict[str, str] | None = None) -> bool:
     print(f"browser: none found; running {' '.join(command)}", file=sys.stderr)
     done = subprocess.run(command, capture_output=True, text=True, env=env)
     if done.returncode != 0:
-        print(done.stdout + done.stderr, file=sys.stderr)
+        said = [line.strip() for line in (done.stdout + done.stderr).splitlines() if line.strip()]
+        errors = [line for line in said if "error" in line.lower()] or said or [done.returncode]
+        print(f"browser: {' '.join(command[:3])} failed: {errors[-1]}", file=sys.stderr)
     return done.returncode == 0
 
 
