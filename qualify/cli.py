@@ -340,7 +340,10 @@ def main(argv: list[str] | None = None) -> int:
         if getattr(args, "jobs", None) is not None and args.jobs < 1:
             print("qualify: error: --jobs: expected a whole number >= 1", file=sys.stderr)
             return EXIT_INVALID
-        return args.handler(args)
+        status = args.handler(args)
+        # an interrupt swallowed inside a library (while numba loads its cache, say) still
+        # must not end as a pass
+        return _interrupted(command) if interrupted else status
     except KeyboardInterrupt:
         return _interrupted(command)
     except QualifyError as exc:
