@@ -12,6 +12,7 @@ from scipy.signal import cont2discrete, dlsim
 
 from qualify.control import OpenLoop
 from qualify.evaluate.metrics import phasor
+from qualify.profiles import SineProfile
 from qualify.rig import Rig
 from qualify.rig.analysis import torque_readout_response
 from qualify.rig.params import idealisations
@@ -135,7 +136,5 @@ def test_i2t_folds_the_current_limit_back_when_its_time_is_up() -> None:
     assert sig.i2t_rms_A.max() <= lm.current_limit_A
 
 
-def _sine(amplitude_deg: float, frequency_Hz: float):
-    from qualify.profiles import SineProfile
-
+def _sine(amplitude_deg: float, frequency_Hz: float) -> SineProfile:
     return SineProfile(amplitude_deg=amplitude_deg, frequency_Hz=frequency_Hz, duration_s=1.0)

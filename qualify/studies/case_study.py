@@ -62,7 +62,6 @@ REPLAY_PROFILE = MultiSineProfile(
     duration_s=10.0,
 )
 # the plant off the controllers' nominal model: J, K_s, R (hot), k_t and L scaled together
-MISMATCHED = ("inertia_kg_m2", "resistance_ohm", "torque_constant_Nm_per_A", "inductance_q_H")
 MISMATCHES_PCT = (-30.0, -10.0, 0.0, 10.0, 30.0)
 YIELD_DRAWS = 40
 YIELD_TARGET_HZ = 50.0
@@ -104,18 +103,29 @@ CONTROLLERS = controllers()
 COMPARED = ("AFSMC", "SMC", "PID + feedforward", "tuned PI + feedforward", "tuned PI")
 
 
+def scaled_rig(rig: Rig, scales: tuple[float, float, float, float, float]) -> Rig:
+    """The rig with J, K_s, R, k_t (and k_b with it) and L (both axes) multiplied by
+    ``scales``, in that order: the plant off the controllers' nominal model."""
+    lm = rig.loading_motor
+    inertia, stiffness, resistance, torque_constant, inductance = scales
+    return rig.with_overrides(
+        {
+            "loading_motor.inertia_kg_m2": lm.inertia_kg_m2 * inertia,
+            "shaft.stiffness_Nm_per_rad": rig.shaft.stiffness_Nm_per_rad * stiffness,
+            "loading_motor.resistance_ohm": lm.resistance_ohm * resistance,
+            "loading_motor.torque_constant_Nm_per_A": lm.torque_constant_Nm_per_A * torque_constant,
+            "loading_motor.back_emf_constant_V_s_per_rad": lm.back_emf_constant_V_s_per_rad
+            * torque_constant,
+            "loading_motor.inductance_q_H": lm.inductance_q_H * inductance,
+            "loading_motor.inductance_d_H": lm.inductance_d_H * inductance,
+        }
+    )
+
+
 def mismatched_rig(percent: float, rig: Rig | None = None) -> Rig:
     """The rig with J, K_s, R, k_t (and k_b with it) and L off the nominal by ``percent``."""
-    rig = rig or Rig()
     scale = 1.0 + percent / 100.0
-    lm = rig.loading_motor
-    changes = {f"loading_motor.{name}": getattr(lm, name) * scale for name in MISMATCHED}
-    changes["loading_motor.back_emf_constant_V_s_per_rad"] = (
-        lm.back_emf_constant_V_s_per_rad * scale
-    )
-    changes["loading_motor.inductance_d_H"] = lm.inductance_d_H * scale
-    changes["shaft.stiffness_Nm_per_rad"] = rig.shaft.stiffness_Nm_per_rad * scale
-    return rig.with_overrides(changes)
+    return scaled_rig(rig or Rig(), (scale,) * 5)
 
 
 def case_study_scenario(profile=None) -> Scenario:
@@ -254,22 +264,9 @@ def mismatch_draws(
     """Rigs with J, K_s, R, k_t (and k_b) and L each drawn uniformly within +-spread_pct."""
     rng = np.random.default_rng(seed)
     base = Rig()
-    lm = base.loading_motor
     for _ in range(draws):
         scale = 1.0 + rng.uniform(-spread_pct, spread_pct, 5) / 100.0
-        yield base.with_overrides(
-            {
-                "loading_motor.inertia_kg_m2": lm.inertia_kg_m2 * scale[0],
-                "shaft.stiffness_Nm_per_rad": base.shaft.stiffness_Nm_per_rad * scale[1],
-                "loading_motor.resistance_ohm": lm.resistance_ohm * scale[2],
-                "loading_motor.torque_constant_Nm_per_A": lm.torque_constant_Nm_per_A * scale[3],
-                "loading_motor.back_emf_constant_V_s_per_rad": (
-                    lm.back_emf_constant_V_s_per_rad * scale[3]
-                ),
-                "loading_motor.inductance_q_H": lm.inductance_q_H * scale[4],
-                "loading_motor.inductance_d_H": lm.inductance_d_H * scale[4],
-            }
-        )
+        yield scaled_rig(base, tuple(scale))
 
 
 def bandwidth_yield(controller: TorqueController, draws: int = YIELD_DRAWS) -> tuple[float, float]:
