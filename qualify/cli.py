@@ -2,7 +2,7 @@
 
     qualify run CAMPAIGN... [--out DIR] [--jobs N] [--resume] [--executor dask]
     qualify validate CAMPAIGN...
-    qualify judge DIR [--campaign FILE]
+    qualify judge DIR [--campaign FILE] [--jobs N]
     qualify view DIR [--run ID]
     qualify report DIR
     qualify init NAME
@@ -176,11 +176,15 @@ def _print_table(header: tuple[str, ...], rows: list[tuple[str, ...]]) -> None:
 def _judge(args: argparse.Namespace) -> int:
     from qualify.run.judge import judge_folder
 
-    changed, verdict = judge_folder(args.folder, args.campaign)
-    for line in changed:
+    judgement = judge_folder(args.folder, args.campaign, jobs=args.jobs or os.cpu_count() or 1)
+    for line in judgement.changed:
         print(line)
-    print(f"{args.folder}: {verdict.upper()} ({len(changed)} verdict(s) changed)")
-    return EXIT_PASS if verdict == "pass" else EXIT_FAIL
+    again = f"; {judgement.resimulated} run(s) simulated again" if judgement.resimulated else ""
+    print(
+        f"{args.folder}: {judgement.verdict.upper()} (was {judgement.verdict_before.upper()}; "
+        f"{len(judgement.changed)} verdict(s) changed{again})"
+    )
+    return EXIT_PASS if judgement.verdict == "pass" else EXIT_FAIL
 
 
 def _view(args: argparse.Namespace) -> int:
@@ -290,6 +294,7 @@ def _parser() -> argparse.ArgumentParser:
     judge = commands.add_parser("judge", help="re-evaluate stored runs against the criteria")
     judge.add_argument("folder", type=Path, metavar="DIR", help="<out>/<campaign>")
     judge.add_argument("--campaign", type=Path, help="campaign file (default: the one recorded)")
+    judge.add_argument("--jobs", type=int, default=None, help="worker processes (all cores)")
     judge.set_defaults(handler=_judge)
 
     report = commands.add_parser(

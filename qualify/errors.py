@@ -25,3 +25,7 @@ class SimulationDiverged(QualifyError):
         super().__init__(message)
         self.time_s = time_s
         self.state = state
+
+
+class OutputError(QualifyError):
+    """A campaign's output folder is missing, damaged, or written by another format."""

@@ -144,7 +144,7 @@ def test_resume_runs_again_a_run_whose_files_were_damaged(tmp_path: Path, capsys
     pd.testing.assert_frame_equal(pd.read_parquet(damaged), original)
 
 
-def test_judge_reports_changed_verdicts_without_simulating(tmp_path: Path, capsys) -> None:
+def test_judge_reports_changed_verdicts(tmp_path: Path, capsys) -> None:
     campaign = write_small(tmp_path, runs=1)
     out = tmp_path / "out"
     main(["run", str(campaign), "--out", str(out), "--jobs", "1"])

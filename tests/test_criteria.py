@@ -92,10 +92,8 @@ def test_step_overshoot_and_settling_of_a_second_order_response() -> None:
     assert value("step_overshoot_pct", signals) == pytest.approx(expected_overshoot, rel=2e-3)
     settled = value("settling_time_s", signals)
     late = settled <= T
-    assert (
-        np.all(np.abs(response[late] - 1) <= 0.02)
-        and np.abs(response[settled - 2e-3 <= T][0] - 1) > 0.0
-    )
+    assert np.all(np.abs(response[late] - 1) <= 0.02)  # inside the band from then on
+    assert np.abs(response[settled > T][-1] - 1) > 0.02  # and outside it just before
     assert 0.9 * 4 / (zeta * wn) < settled < 1.1 * 4 / (zeta * wn)  # the 2 % rule of thumb
 
 
@@ -168,6 +166,13 @@ def test_a_diverging_run_is_an_error_and_the_others_go_on(tmp_path: Path, capsys
     verdict, diagnosis = verdicts["bandwidth_Hz=20000"]
     assert verdict == "error" and "outside RK4's stability region" in diagnosis
     assert document["verdict"] == "error" and status == 1
+    errored = next(r for r in document["runs"] if r["verdict"] == "error")
+    assert [(c["id"], c["verdict"]) for c in errored["criteria"]] == [("C", "error")]
+    assert document["statistics"][0]["verdict"] == "error"  # not fail: it was not judged
+    page = (tmp_path / "out" / "diverge" / "index.html").read_text()
+    assert "ERROR: 1 of 2 run(s) did not complete" in page
+    deviations = page[page.index('id="deviations"') : page.index('id="configuration"')]
+    assert "bandwidth_Hz=20000" in deviations and "stability region" in deviations
 
 
 def test_drive_metrics_of_known_currents_and_limit_flags() -> None:

@@ -89,6 +89,7 @@ def test_a_worker_that_cannot_read_the_inputs_says_so(tmp_path: Path) -> None:
         "seed": 1,
         "parameters": {},
         "inputs_sha256": "x",
+        "criteria_sha256": "y",
         "data": {"profile": {"type": "recorded", "file": str(profile)}},
     }
     record = execute_run_on_worker(

@@ -21,6 +21,7 @@ import itertools
 import json
 import re
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -36,7 +37,7 @@ from qualify.campaign.schema import (
 from qualify.errors import ParameterError
 from qualify.rig import Rig
 from qualify.rig.params import override_problem
-from qualify.sinks.files import sha256_of
+from qualify.sinks.files import file_entry, sha256_of
 
 _ADAPTERS = {**ADAPTERS, "torque_reference": TypeAdapter(SineTorqueReference)}
 
@@ -50,7 +51,8 @@ class RunSpec:
     seed: int
     parameters: dict[str, Any]  # what distinguishes this run: matrix choices and draws
     data: dict[str, Any]  # actuator, simulation, rig, controller, load, profile, ...
-    inputs_sha256: str  # of data and the contents of every file it reads
+    inputs_sha256: str  # of what defines the simulation (data but its criteria) and its files
+    criteria_sha256: str  # of the criteria it is judged on
 
 
 def input_files(data: dict[str, Any]) -> list[str]:
@@ -64,11 +66,62 @@ def input_files(data: dict[str, Any]) -> list[str]:
     return files
 
 
-def _digest(data: dict[str, Any]) -> str:
-    digest = hashlib.sha256(json.dumps(data, sort_keys=True, default=str).encode())
+def campaign_inputs(loaded: LoadedCampaign, specs: list[RunSpec]) -> list[dict[str, Any]]:
+    """Every file the campaign's runs are made from: the campaign, its rig file and each
+    profile and table file, with role, size and SHA-256 (sorted by role, then path)."""
+    named = {(str(loaded.path.resolve()), "campaign")}
+    if loaded.campaign.rig.from_file is not None:
+        named.add((str(loaded.campaign.rig.from_file), "rig"))
+    for spec in specs:
+        if spec.data.get("profile") and spec.data["profile"].get("type") == "recorded":
+            named.add((spec.data["profile"]["file"], "profile"))
+        coefficients = (spec.data.get("load") or {}).get("coefficients") or {}
+        if coefficients.get("type") == "table":
+            named.add((coefficients["file"], "table"))
+    order = {"campaign": 0, "rig": 1, "profile": 2, "table": 3}
+    return [
+        {"role": role, "path": path, **file_entry(Path(path))}
+        for path, role in sorted(named, key=lambda item: (order[item[1]], item[0]))
+    ]
+
+
+def _json_digest(data: Any) -> hashlib._Hash:
+    return hashlib.sha256(json.dumps(data, sort_keys=True, default=str).encode())
+
+
+def inputs_digest(data: dict[str, Any]) -> str:
+    """SHA-256 of what defines a run's simulation: its data but the criteria, and the
+    contents of the files it reads."""
+    digest = _json_digest({k: v for k, v in data.items() if k != "criteria"})
     for path in input_files(data):
         digest.update(sha256_of(path).encode())
     return digest.hexdigest()
+
+
+def criteria_digest(data: dict[str, Any]) -> str:
+    """SHA-256 of the criteria a run is judged on."""
+    return _json_digest(data["criteria"]).hexdigest()
+
+
+def _check_windows(loaded: LoadedCampaign, data: dict[str, Any], run_id: str) -> None:
+    """Every criterion's window inside the run's duration (the profile's when not given)."""
+    duration = data["simulation"].get("duration_s")
+    if duration is None and data.get("profile"):
+        duration = _ADAPTERS["profile"].validate_python(data["profile"]).duration_s
+    if duration is None:
+        return
+    for i, k in enumerate(data["criteria"]):
+        for bound in ("start_s", "end_s"):
+            value = k[bound]
+            if value is None:
+                continue
+            if value < duration if bound == "start_s" else value <= duration * (1 + 1e-12):
+                continue
+            raise CampaignError(
+                f"{loaded.locate(f'criteria[{i}].window.{bound}')}: criteria[{i}] ({k['id']})"
+                f".window.{bound}: {value:g} s is outside run {run_id}, which lasts "
+                f"{duration:g} s; expected a window inside [0, {duration:g}] s"
+            )
 
 
 def _set_dotted(tree: dict[str, Any], dotted: list[str], value: Any) -> None:
@@ -180,6 +233,7 @@ def expand(loaded: LoadedCampaign) -> list[RunSpec]:
                 "end_s": k.window.end_s,
                 "reading": k.reading,
                 "min_yield_pct": k.min_yield_pct,
+                "yield_confidence": k.yield_confidence,
             }
             for k in c.criteria
         ],
@@ -208,6 +262,7 @@ def expand(loaded: LoadedCampaign) -> list[RunSpec]:
             _apply(data, path, value, f"{loaded.locate(f'matrix.{path}')}: matrix.")
             parameters[path] = value
             labels.append(f"{path.split('.')[-1]}={_label(value)}")
+        _check_windows(loaded, data, "-".join(labels) or "nominal")
         draws = c.monte_carlo.runs if c.monte_carlo else 1
         for draw in range(draws):
             run = json.loads(json.dumps(data))
@@ -240,7 +295,8 @@ def expand(loaded: LoadedCampaign) -> list[RunSpec]:
                     seed=seed,
                     parameters=run_parameters,
                     data=run,
-                    inputs_sha256=_digest(run),
+                    inputs_sha256=inputs_digest(run),
+                    criteria_sha256=criteria_digest(run),
                 )
             )
     ids = [s.id for s in specs]

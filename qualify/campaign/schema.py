@@ -8,6 +8,7 @@ dispersions. ``docs/campaigns.md`` is generated from this schema.
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
@@ -158,7 +159,15 @@ class CriterionSpec(StrictModel):
     min_yield_pct: Annotated[float, Field(gt=0.0, le=100.0)] | None = Field(
         None,
         description="Monte Carlo: the campaign passes this criterion when at least this "
-        "share of runs does (instead of every run).",
+        "share of runs does (instead of every run): the observed share, or its lower "
+        "confidence bound when `yield_confidence` is given.",
+    )
+    yield_confidence: Annotated[float, Field(gt=0.0, lt=1.0)] | None = Field(
+        None,
+        description="Judge `min_yield_pct` on the one-sided Clopper-Pearson lower bound of "
+        "the yield at this confidence (e.g. 0.95) instead of on the observed yield; without "
+        "`min_yield_pct` it only sets the confidence of the bound the report shows "
+        "(default 0.95).",
     )
 
     @field_validator("limit")
@@ -167,9 +176,11 @@ class CriterionSpec(StrictModel):
         metric = info.data.get("metric")
         if metric is not None:
             try:
-                to_unit(value, METRICS[metric].unit)
+                number = to_unit(value, METRICS[metric].unit)
             except QuantityError as exc:
                 raise ValueError(str(exc)) from None
+            if not math.isfinite(number):
+                raise ValueError(f"expected a finite limit, got {value!r}")
         return value
 
     @property

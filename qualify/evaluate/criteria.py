@@ -54,10 +54,12 @@ class RunContext:
 
 @dataclass(frozen=True)
 class MetricValue:
-    """A metric's value and, where it has one, the time of the worst sample."""
+    """A metric's value, where it has one the time of the worst sample, and a note that
+    explains a value that is not a number (an infinite settling time)."""
 
     value: float
     time_s: float | None = None
+    note: str = ""
 
 
 Compute = Callable[[pd.DataFrame, RunContext], MetricValue]
@@ -142,7 +144,7 @@ def _settling(w: pd.DataFrame, ctx: RunContext) -> MetricValue:
         return MetricValue(0.0, float(t[0]))
     last = outside[-1]
     if last == len(t) - 1:
-        return MetricValue(math.inf, float(t[-1]))  # never settled within the window
+        return MetricValue(math.inf, float(t[-1]), "never settled within the window")
     return MetricValue(float(t[last + 1] - t[0]), float(t[last + 1]))
 
 
@@ -407,6 +409,20 @@ def evaluate(
             reading=reading,
         )
     value = result.value
+    if not math.isfinite(value):  # stored as null with the reason: results are strict JSON
+        beyond = (value > 0) == (metric.sense == "max")  # +inf of a max metric, -inf of a min
+        return CriterionResult(
+            criterion_id,
+            metric_name,
+            metric.unit,
+            limit,
+            None,
+            None,
+            FAIL if beyond and not math.isnan(value) else ERROR,
+            result.time_s,
+            result.note or f"the {metric_name} is {value}",
+            reading,
+        )
     margin = limit - value if metric.sense == "max" else value - limit
     verdict = PASS if margin >= 0 else FAIL
     return CriterionResult(
@@ -420,6 +436,25 @@ def evaluate(
         result.time_s,
         reading=reading,
     )
+
+
+def not_evaluated(criteria: list[dict], reason: str) -> list[dict]:
+    """The results of criteria that could not be evaluated (the run did not complete):
+    each ``error``, with the reason."""
+    return [
+        CriterionResult(
+            k["id"],
+            k["metric"],
+            METRICS[k["metric"]].unit,
+            k["limit"],
+            None,
+            None,
+            ERROR,
+            message=f"not evaluated: {reason}",
+            reading=k.get("reading", MEASURED),
+        ).as_dict()
+        for k in criteria
+    ]
 
 
 def worst_verdict(verdicts: list[str]) -> str:

@@ -1,21 +1,60 @@
-"""Campaign-level judgement: per-criterion statistics, yields, the campaign's verdict."""
+"""Campaign-level judgement: per-criterion statistics, yields, the campaign's verdict.
+
+A criterion with ``min_yield_pct`` passes the campaign when enough of its runs
+pass: judged on the observed yield k/n, or, with ``yield_confidence`` c, on
+the one-sided Clopper-Pearson lower bound of the yield at confidence c (the
+smallest yield p for which k or more passes out of n still have a
+probability of at least 1 - c). Every criterion's statistics carry that bound
+(at 95 % when the criterion names no confidence), so a reviewer sees how
+little 40 runs prove. A criterion without ``min_yield_pct`` passes only when
+every run passes it. A criterion that could not be evaluated on some run
+(a run that did not complete, a window with no samples) is ``error``.
+"""
 
 from __future__ import annotations
 
 from typing import Any
 
 import numpy as np
+from scipy.stats import beta
 
 from qualify.evaluate.criteria import ERROR, FAIL, METRICS, PASS, worst_verdict
 
+DEFAULT_CONFIDENCE = 0.95  # of the lower yield bound shown when a criterion names none
+OBSERVED, LOWER_BOUND = "observed", "lower_bound"
+
+
+def yield_lower_bound(passed: int, runs: int, confidence: float) -> float:
+    """One-sided Clopper-Pearson lower confidence bound of a yield, as a fraction.
+
+    The p that solves P(X >= passed | n = runs, p) = 1 - confidence, i.e. the
+    (1 - confidence) quantile of Beta(passed, runs - passed + 1); 0 when
+    nothing passed. With every run passing it is (1 - confidence)^(1/runs).
+    """
+    if not 0 <= passed <= runs or runs == 0:
+        raise ValueError(f"need 0 <= passed <= runs and runs > 0, got {passed} of {runs}")
+    if passed == 0:
+        return 0.0
+    return float(beta.ppf(1.0 - confidence, passed, runs - passed + 1))
+
 
 def criterion_statistics(criterion: dict[str, Any], runs: list[dict[str, Any]]) -> dict[str, Any]:
-    """Yield, worst value and spread of one criterion over the runs."""
+    """Yield (observed and its lower confidence bound), worst value, spread and verdict of
+    one criterion over the runs."""
     cid = criterion["id"]
     results = [c for r in runs for c in r.get("criteria", []) if c["id"] == cid]
     values = np.array([c["value"] for c in results if c["value"] is not None], dtype=float)
     passed = sum(c["verdict"] == PASS for c in results)
+    errored = [
+        r["id"]
+        for r in runs
+        for c in r.get("criteria", [])
+        if c["id"] == cid and c["verdict"] == ERROR
+    ]
     sense = METRICS[criterion["metric"]].sense
+    minimum = criterion.get("min_yield_pct")
+    confidence = criterion.get("yield_confidence")
+    shown_confidence = confidence if confidence is not None else DEFAULT_CONFIDENCE
     stats: dict[str, Any] = {
         "id": cid,
         "metric": criterion["metric"],
@@ -23,8 +62,14 @@ def criterion_statistics(criterion: dict[str, Any], runs: list[dict[str, Any]]) 
         "limit": criterion["limit"],
         "runs": len(runs),
         "passed": passed,
+        "errored": len(errored),
         "yield_pct": 100.0 * passed / len(runs) if runs else 0.0,
-        "min_yield_pct": criterion.get("min_yield_pct"),
+        "yield_confidence": shown_confidence,
+        "yield_lower_bound_pct": 100.0 * yield_lower_bound(passed, len(runs), shown_confidence)
+        if runs
+        else 0.0,
+        "min_yield_pct": minimum,
+        "judged_on": None,
     }
     if values.size:
         worst = float(values.max() if sense == "max" else values.min())
@@ -36,22 +81,26 @@ def criterion_statistics(criterion: dict[str, Any], runs: list[dict[str, Any]]) 
             p50=float(np.percentile(values, 50)),
             p95=float(np.percentile(values, 95)),
         )
-        worst_run = next(
+        stats["worst_run"] = next(
             r["id"]
             for r in runs
             for c in r.get("criteria", [])
             if c["id"] == cid and c["value"] == worst
         )
-        stats["worst_run"] = worst_run
-    if criterion.get("min_yield_pct") is not None:
-        stats["verdict"] = PASS if stats["yield_pct"] >= criterion["min_yield_pct"] else FAIL
+    if errored:
+        stats["verdict"] = ERROR
+        stats["errored_runs"] = errored
+    elif minimum is not None:
+        stats["judged_on"] = LOWER_BOUND if confidence is not None else OBSERVED
+        judged = stats["yield_lower_bound_pct"] if confidence is not None else stats["yield_pct"]
+        stats["verdict"] = PASS if judged >= minimum else FAIL
     else:
-        stats["verdict"] = PASS if passed == len(runs) else FAIL
+        stats["verdict"] = PASS if runs and passed == len(runs) else FAIL
     return stats
 
 
 def campaign_verdict(statistics: list[dict[str, Any]], runs: list[dict[str, Any]]) -> str:
-    """error if any run errored; else fail if any criterion fails at campaign level; else pass."""
+    """error if any run errored; else the worst of the criteria's campaign-level verdicts."""
     if any(r["verdict"] == ERROR for r in runs):
         return ERROR
     return worst_verdict([s["verdict"] for s in statistics])

@@ -21,7 +21,7 @@ from typing import Any
 
 from qualify.campaign.expand import input_files
 from qualify.errors import QualifyError
-from qualify.run.worker import RESULT_FILE, execute_run, record_header
+from qualify.run.worker import RESULT_FILE, error_record, execute_run
 from qualify.sinks.files import sha256_of, write_json
 from qualify.sinks.recording import RecordingOptions
 
@@ -44,15 +44,11 @@ def execute_run_on_worker(
         else:
             problem = "its content differs from the client's"
         if found != expected:
-            record = {
-                **record_header(spec),
-                "verdict": "error",
-                "criteria": [],
-                "error": (
-                    f"worker {socket.gethostname()}: input file {path}: {problem}; campaign "
-                    "files must be on a path every Dask worker can read"
-                ),
-            }
+            record = error_record(
+                spec,
+                f"worker {socket.gethostname()}: input file {path}: {problem}; campaign "
+                "files must be on a path every Dask worker can read",
+            )
             write_json(Path(run_dir) / RESULT_FILE, record)
             return record
     return execute_run(spec, run_dir, campaign, recording)
@@ -107,7 +103,7 @@ def run_on_dask(
                 campaign,
                 recording,
                 hashes,
-                key=f"qualify-{campaign}-{spec['id']}-{spec['inputs_sha256'][:12]}",
+                key=f"qualify-{campaign}-{spec['id']}-{spec['inputs_sha256'][:12]}-{spec['criteria_sha256'][:8]}",
                 pure=False,
                 retries=2,
             )

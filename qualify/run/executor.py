@@ -21,9 +21,10 @@ from typing import Any
 
 from tqdm import tqdm
 
-from qualify.campaign.expand import RunSpec
+from qualify.campaign.expand import RunSpec, campaign_inputs
 from qualify.campaign.loader import CampaignError, LoadedCampaign
 from qualify.control import OpenLoop
+from qualify.evaluate.criteria import ERROR, FAIL, PASS
 from qualify.evaluate.statistics import campaign_verdict, criterion_statistics
 from qualify.rig import Rig
 from qualify.run.worker import RESULT_FILE, execute_run
@@ -41,7 +42,7 @@ from qualify.sinks.recording import (
     write_blueprint,
 )
 from qualify.sinks.report import render_campaign_page, render_run_pages
-from qualify.sinks.results import provenance, write_results
+from qualify.sinks.results import RESULTS_FORMAT, provenance, write_results
 
 MARKER = ".qualify-campaign"
 
@@ -78,7 +79,10 @@ def _finished(folder: Path, spec: RunSpec, recording: RecordingOptions) -> dict[
         record = read_json(run_dir / RESULT_FILE)
     except (OSError, ValueError):
         return None
-    if record.get("inputs_sha256") != spec.inputs_sha256:
+    if (record.get("inputs_sha256"), record.get("criteria_sha256")) != (
+        spec.inputs_sha256,
+        spec.criteria_sha256,
+    ):
         return None
     files = record.get("files", {})
     if not all(matches_entry(run_dir / name, entry) for name, entry in files.items()):
@@ -91,21 +95,20 @@ def warm_up() -> None:
     simulate(Rig(), OpenLoop(), Scenario(duration_s=0.001, actuator="locked"))
 
 
-def campaign_document(loaded: LoadedCampaign, runs: list[dict[str, Any]]) -> dict[str, Any]:
-    """The content of results.json for these run records."""
+def configuration_of(loaded: LoadedCampaign) -> dict[str, Any]:
+    """The campaign's run-defining configuration, as results.json and the report show it."""
     c = loaded.campaign
-    criteria = [
-        {**k.model_dump(mode="json"), "limit": k.limit_value, "limit_text": str(k.limit)}
-        for k in c.criteria
-    ]
-    statistics = [criterion_statistics(k, runs) for k in criteria]
-    configuration = {
+    return {
         "simulation": {
             "actuator": c.actuator,
             **c.simulation.model_dump(mode="json"),
             "substeps": c.simulation.substeps or "automatic (h x fastest mode <= 1)",
         },
         "rig": loaded.rig.model_dump(mode="json"),
+        "rig_source": {
+            "from": str(c.rig.from_file) if c.rig.from_file else None,
+            "set": dict(c.rig.set),
+        },
         "controllers": {n: m.model_dump(mode="json") for n, m in c.controllers.items()},
         "loads": {n: m.model_dump(mode="json") for n, m in c.loads.items()} or None,
         "profiles": {n: m.model_dump(mode="json") for n, m in c.profiles.items()} or None,
@@ -116,9 +119,26 @@ def campaign_document(loaded: LoadedCampaign, runs: list[dict[str, Any]]) -> dic
         "monte_carlo": c.monte_carlo.model_dump(mode="json") if c.monte_carlo else None,
         "logging": c.logging.model_dump(mode="json"),
     }
+
+
+def campaign_document(
+    loaded: LoadedCampaign,
+    runs: list[dict[str, Any]],
+    inputs: list[dict[str, Any]],
+    provenance_of: dict[str, Any] | None = None,
+) -> dict[str, Any]:
+    """The content of results.json for these run records, made from ``inputs`` (see
+    :func:`campaign_inputs`); ``provenance_of`` None starts a new provenance."""
+    c = loaded.campaign
+    criteria = [
+        {**k.model_dump(mode="json"), "limit": k.limit_value, "limit_text": str(k.limit)}
+        for k in c.criteria
+    ]
+    statistics = [criterion_statistics(k, runs) for k in criteria]
     verdict = campaign_verdict(statistics, runs)
-    counts = {v: sum(r["verdict"] == v for r in runs) for v in ("pass", "fail", "error")}
+    counts = {v: sum(r["verdict"] == v for r in runs) for v in (PASS, FAIL, ERROR)}
     return {
+        "format_version": RESULTS_FORMAT,
         "campaign": {
             "name": c.campaign.name,
             "description": c.campaign.description,
@@ -126,8 +146,9 @@ def campaign_document(loaded: LoadedCampaign, runs: list[dict[str, Any]]) -> dic
         },
         "verdict": verdict,
         "counts": counts,
-        "provenance": provenance(loaded.path.resolve(), loaded.sha256, c.seed),
-        "configuration": configuration,
+        "provenance": provenance_of or provenance(loaded.path.resolve(), loaded.sha256, c.seed),
+        "inputs": inputs,
+        "configuration": configuration_of(loaded),
         "criteria": criteria,
         "statistics": statistics,
         "runs": runs,
@@ -240,7 +261,7 @@ def _execute(
     bar = tqdm(
         total=len(specs), initial=skipped, unit="run", desc=name, disable=not progress, leave=False
     )
-    failures = sum(r["verdict"] != "pass" for r in records.values())
+    failures = sum(r["verdict"] != PASS for r in records.values())
     with ExitStack() as stack:
         campaign_recording = None
         if recording.enabled:
@@ -255,7 +276,7 @@ def _execute(
         def collect(record: dict[str, Any]) -> None:
             nonlocal failures
             records[record["index"]] = record
-            failures += record["verdict"] != "pass"
+            failures += record["verdict"] != PASS
             bar.set_postfix(failures=failures, refresh=False)
             bar.update()
             if campaign_recording is not None:
@@ -265,7 +286,7 @@ def _execute(
         _run_all(work, name, recording, collect, jobs, executor, client)
         bar.close()
         runs = [records[i] for i in sorted(records)]
-        document = campaign_document(loaded, runs)
+        document = campaign_document(loaded, runs, campaign_inputs(loaded, specs))
         if campaign_recording is not None:
             try:
                 document["recording"] = {"file": f"{name}.rrd", **campaign_recording.finish()}

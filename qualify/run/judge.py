@@ -1,68 +1,251 @@
-"""Re-evaluate a campaign's stored runs against its (possibly edited) criteria, without simulating.
+"""Re-judge a campaign's stored runs under its (possibly edited) criteria.
 
-Metrics are recomputed from the stored ``signals.parquet`` (exact when the
-signals were stored at the control rate, the default) and, for the surplus
-suppression ratio, the stored uncompensated ``baseline.parquet``.
+``judge`` gives the verdict ``qualify run`` would give: each criterion is
+evaluated on the same signals at the same rate as when the campaign ran.
+Signals stored at the control rate (and unchanged since, by their SHA-256)
+are read back; a run stored at a lower rate is simulated again, which is
+deterministic and so bit-identical, never judged on the decimated copy.
+
+It re-judges, never re-describes: when anything but the criteria changed
+since the runs were simulated (rig, actuator, profiles and their files'
+contents, loads, controllers, simulation, matrix, dispersions, seed,
+logging), it refuses and names each changed key. Afterwards every artefact
+agrees: results.json (with the judgement appended to its provenance),
+junit.xml, each run's result.json and page, and the campaign page. The
+Rerun recordings are not re-made: they show the limits as simulated, and
+the report says so.
 """
 
 from __future__ import annotations
 
+import json
+import multiprocessing
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
 import pandas as pd
 
-from qualify.campaign.expand import expand
-from qualify.campaign.loader import CampaignError, load_campaign
+from qualify import __version__
+from qualify.campaign.expand import RunSpec, campaign_inputs, expand
+from qualify.campaign.loader import CampaignError, LoadedCampaign, load_campaign
+from qualify.control import OpenLoop
+from qualify.errors import OutputError
 from qualify.evaluate.criteria import worst_verdict
-from qualify.run.executor import campaign_document
-from qualify.run.worker import BASELINE_FILE, RESULT_FILE, SIGNALS_FILE, build, judge
-from qualify.sinks.files import read_json
+from qualify.run.executor import campaign_document, configuration_of, warm_up
+from qualify.run.worker import (
+    BASELINE_FILE,
+    RESULT_FILE,
+    SIGNALS_FILE,
+    build,
+    error_record,
+    judge,
+)
+from qualify.sim import simulate
+from qualify.sinks.files import matches_entry, write_json
 from qualify.sinks.junit import write_junit
 from qualify.sinks.report import render_campaign_report
-from qualify.sinks.results import write_results
+from qualify.sinks.results import now_utc, read_results, write_results
+
+MAX_LISTED_CHANGES = 200  # verdict changes kept in a judgement's provenance entry
 
 
-def judge_folder(folder: Path, campaign_file: Path | None = None) -> tuple[list[str], str]:
-    """Re-judge every run in ``folder``; returns (lines describing changed verdicts, verdict)."""
-    results_path = folder / "results.json"
-    if not results_path.is_file():
-        raise CampaignError(f"{folder}: no results.json here; expected <out>/<campaign>")
-    previous = read_json(results_path)
+@dataclass(frozen=True)
+class Judgement:
+    """What ``judge`` did: verdict changes (one line each), the new verdict, how many runs
+    were simulated again because their signals were stored below the control rate."""
+
+    changed: list[str]
+    verdict: str
+    verdict_before: str
+    resimulated: int
+
+
+def definition(document: dict[str, Any]) -> dict[str, Any]:
+    """What defines a campaign's simulations in a results document: everything but the
+    criteria (and the execution settings, which never change the numbers)."""
+    return {
+        "campaign": {k: document["campaign"][k] for k in ("name", "unit_under_test")},
+        "configuration": document["configuration"],
+        "seed": document["provenance"]["seed"],
+        "input files": {  # the campaign file itself changes with its criteria
+            f["path"]: f["sha256"] for f in document["inputs"] if f["role"] != "campaign"
+        },
+    }
+
+
+def _normal(tree: Any) -> Any:
+    return json.loads(json.dumps(tree, sort_keys=True))
+
+
+def differences(old: Any, new: Any, prefix: str = "") -> list[str]:
+    """``key.path: old -> new`` for every leaf that differs between two JSON trees."""
+    if isinstance(old, dict) and isinstance(new, dict):
+        lines = []
+        for key in sorted(set(old) | set(new), key=str):
+            path = f"{prefix}.{key}" if prefix else str(key)
+            if key not in old:
+                lines.append(f"{path}: added ({_text(new[key])})")
+            elif key not in new:
+                lines.append(f"{path}: removed (was {_text(old[key])})")
+            else:
+                lines.extend(differences(old[key], new[key], path))
+        return lines
+    if old == new:
+        return []
+    return [f"{prefix}: {_text(old)} -> {_text(new)}"]
+
+
+def _text(value: Any) -> str:
+    text = json.dumps(value, sort_keys=True)
+    return text if len(text) <= 80 else text[:77] + "..."
+
+
+def _check_same_simulations(
+    folder: Path, previous: dict[str, Any], fresh: dict[str, Any], specs: list[RunSpec]
+) -> None:
+    """Refuse (exit 2) when the runs would not be the ones stored."""
+    changed = differences(_normal(definition(previous)), _normal(definition(fresh)))
+    stored = {r["id"]: r for r in previous["runs"]}
+    ids = [s.id for s in specs]
+    if not changed:  # what the campaign-level view misses, run by run
+        missing = [i for i in ids if i not in stored]
+        extra = [i for i in stored if i not in set(ids)]
+        if missing or extra:
+            changed.append(f"runs: {len(missing)} not stored, {len(extra)} no longer in the matrix")
+        changed += [
+            f"runs.{s.id}: simulated from other inputs"
+            for s in specs
+            if s.id in stored and stored[s.id].get("inputs_sha256") != s.inputs_sha256
+        ]
+    if changed:
+        listed = "\n  ".join(changed[:40]) + (
+            f"\n  ... and {len(changed) - 40} more" if len(changed) > 40 else ""
+        )
+        raise CampaignError(
+            f"{folder}: judge re-judges stored runs under new criteria, but what defines the "
+            f"runs changed since they were simulated:\n  {listed}\n"
+            "re-run with qualify run --resume (unchanged runs are kept)"
+        )
+
+
+def _full_rate(spec: dict[str, Any]) -> bool:
+    simulation = spec["data"]["simulation"]
+    storage = simulation.get("storage_rate_Hz")
+    return storage is None or storage == simulation["control_rate_Hz"]
+
+
+def rejudge_run(spec: dict[str, Any], run_dir: str, old: dict[str, Any]) -> tuple[dict, bool]:
+    """The run's record under its specification's criteria, and whether it was simulated
+    again (its stored signals being decimated, damaged, or missing a needed baseline)."""
+    directory, data = Path(run_dir), spec["data"]
+    judged = {"criteria_sha256": spec["criteria_sha256"]}
+    if old.get("error"):  # the run did not complete: its criteria stay unevaluated
+        return {**old, **error_record(spec, old["error"]), **judged}, False
+    files = old.get("files", {})
+    needs_baseline = any(c["metric"] == "surplus_suppression_pct" for c in data["criteria"])
+    stored = _full_rate(spec) and all(
+        name in files and matches_entry(directory / name, files[name])
+        for name in (SIGNALS_FILE, *((BASELINE_FILE,) if needs_baseline else ()))
+    )
+    if stored:
+        signals = pd.read_parquet(directory / SIGNALS_FILE)
+        baseline = pd.read_parquet(directory / BASELINE_FILE) if needs_baseline else None
+        context = build(data)[4]
+    else:
+        rig, controller, scenario, options, context = build(data)
+        signals = simulate(rig, controller, scenario, options).signals
+        baseline = simulate(rig, OpenLoop(), scenario, options).signals if needs_baseline else None
+    criteria = judge(data, signals, baseline, context)
+    verdict = worst_verdict([c["verdict"] for c in criteria])
+    return {**old, "criteria": criteria, "verdict": verdict, **judged}, not stored
+
+
+def _rejudge_job(args: tuple[dict[str, Any], str, dict[str, Any]]) -> tuple[dict, bool]:
+    return rejudge_run(*args)
+
+
+def _rejudge_all(work: list[tuple[dict, str, dict]], jobs: int) -> list[tuple[dict, bool]]:
+    if jobs <= 1 or len(work) <= 1:
+        return [rejudge_run(*w) for w in work]
+    warm_up()
+    with ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("fork")) as pool:
+        return list(pool.map(_rejudge_job, work, chunksize=max(1, len(work) // (8 * jobs))))
+
+
+def judge_folder(folder: Path, campaign_file: Path | None = None, jobs: int = 1) -> Judgement:
+    """Re-judge every run in ``folder`` under the campaign file's criteria (the one the
+    runs were simulated from unless ``campaign_file`` names another)."""
+    previous = read_results(folder / "results.json")
     path = campaign_file or Path(previous["provenance"]["campaign_file"])
-    loaded = load_campaign(path)
-    old_runs = {r["id"]: r for r in previous["runs"]}
-    changed: list[str] = []
-    runs: list[dict[str, Any]] = []
-    for spec in expand(loaded):
-        run_dir = folder / "runs" / spec.id
-        old = old_runs.get(spec.id)
-        if old is None or not (run_dir / RESULT_FILE).is_file():
-            raise CampaignError(f"{folder}: run {spec.id} is not stored; run the campaign again")
-        if old["verdict"] == "error" and not old.get("criteria"):
-            runs.append(old)
-            continue
-        signals = pd.read_parquet(run_dir / SIGNALS_FILE)
-        baseline_path = run_dir / BASELINE_FILE
-        baseline = pd.read_parquet(baseline_path) if baseline_path.is_file() else None
-        context = build(spec.data)[4]
-        criteria = judge(spec.data, signals, baseline, context)
-        record = {
-            **old,
-            "criteria": criteria,
-            "verdict": worst_verdict([c["verdict"] for c in criteria]),
-        }
-        before = {c["id"]: c["verdict"] for c in old.get("criteria", [])}
-        for c in criteria:
-            if before.get(c["id"]) != c["verdict"]:
-                changed.append(
-                    f"{spec.id} {c['id']}: {before.get(c['id'], 'new')} -> {c['verdict']}"
-                )
-        runs.append(record)
-    document = campaign_document(loaded, runs)
-    if previous.get("recording"):  # the campaign's recording is not re-made
-        document["recording"] = previous["recording"]
+    loaded: LoadedCampaign = load_campaign(path)
+    if loaded.campaign.campaign.name != previous["campaign"]["name"]:
+        raise CampaignError(
+            f"{path}: campaign {loaded.campaign.campaign.name!r}, but {folder} holds "
+            f"campaign {previous['campaign']['name']!r}"
+        )
+    specs = expand(loaded)
+    inputs = campaign_inputs(loaded, specs)
+    fresh = {
+        "campaign": {
+            "name": loaded.campaign.campaign.name,
+            "unit_under_test": loaded.campaign.campaign.unit_under_test,
+        },
+        "configuration": configuration_of(loaded),
+        "provenance": {"seed": loaded.campaign.seed},
+        "inputs": inputs,
+    }
+    _check_same_simulations(folder, previous, fresh, specs)
+    stored = {r["id"]: r for r in previous["runs"]}
+    for spec in specs:
+        if not (folder / "runs" / spec.id / RESULT_FILE).is_file():
+            raise OutputError(
+                f"{folder}: run {spec.id} has no {RESULT_FILE}; run the campaign again "
+                "with qualify run --resume"
+            )
+    work = [(asdict(s), str(folder / "runs" / s.id), stored[s.id]) for s in specs]
+    outcomes = _rejudge_all(work, jobs)
+    runs = [record for record, _ in outcomes]
+    changed = []
+    for record in runs:
+        before = {c["id"]: c["verdict"] for c in stored[record["id"]].get("criteria", [])}
+        changed += [
+            f"{record['id']} {c['id']}: {before.get(c['id'], 'new')} -> {c['verdict']}"
+            for c in record["criteria"]
+            if before.get(c["id"]) != c["verdict"]
+        ]
+    date = now_utc()
+    for record in runs:
+        record["judged_utc"] = date
+        write_json(folder / "runs" / record["id"] / RESULT_FILE, record, durable=False)
+    provenance = dict(previous["provenance"])
+    provenance.update(
+        campaign_file=str(loaded.path.resolve()),
+        campaign_sha256=loaded.sha256,
+        qualify_version=__version__,
+        date_utc=date,
+    )
+    document = campaign_document(loaded, runs, inputs, provenance)
+    document["provenance"]["judgements"] = [
+        *previous["provenance"].get("judgements", []),
+        {
+            "date_utc": provenance["date_utc"],
+            "campaign_sha256": loaded.sha256,
+            "qualify_version": __version__,
+            "verdict_before": previous["verdict"],
+            "verdict_after": document["verdict"],
+            "verdict_changes": len(changed),
+            "changes": changed[:MAX_LISTED_CHANGES],
+            "resimulated_runs": sum(again for _, again in outcomes),
+        },
+    ]
+    for key in ("recording", "recording_error"):  # the campaign's recording is not re-made
+        if key in previous:
+            document[key] = previous[key]
     write_junit(folder / "junit.xml", loaded.campaign.campaign.name, runs)
-    write_results(results_path, document)
-    render_campaign_report(folder)
-    return changed, document["verdict"]
+    write_results(folder / "results.json", document)
+    render_campaign_report(folder, jobs)
+    return Judgement(
+        changed, document["verdict"], previous["verdict"], sum(again for _, again in outcomes)
+    )

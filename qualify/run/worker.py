@@ -30,6 +30,7 @@ from qualify.evaluate.criteria import (
     READINGS,
     RunContext,
     evaluate,
+    not_evaluated,
     window,
     worst_verdict,
 )
@@ -164,7 +165,14 @@ def judge(
 
 def record_header(spec: dict[str, Any]) -> dict[str, Any]:
     """The fields every run record starts with, taken from its specification."""
-    return {key: spec[key] for key in ("id", "index", "seed", "parameters", "inputs_sha256")}
+    keys = ("id", "index", "seed", "parameters", "inputs_sha256", "criteria_sha256")
+    return {key: spec[key] for key in keys}
+
+
+def error_record(spec: dict[str, Any], error: str) -> dict[str, Any]:
+    """The record of a run that did not complete: every criterion ``error`` with the reason."""
+    criteria = not_evaluated(spec["data"].get("criteria", []), "the run did not complete")
+    return {**record_header(spec), "verdict": ERROR, "criteria": criteria, "error": error}
 
 
 def execute_run(
@@ -210,14 +218,11 @@ def execute_run(
             substeps=result.substeps,
         )
     except QualifyError as exc:
-        record.update(verdict=ERROR, criteria=[], error=str(exc))
+        record.update(error_record(spec, str(exc)))
     except Exception as exc:  # a bug or an unexpected failure: keep the diagnosis, go on
         last = traceback.extract_tb(exc.__traceback__)[-1]
-        record.update(
-            verdict=ERROR,
-            criteria=[],
-            error=f"{type(exc).__name__}: {exc} (at {Path(last.filename).name}:{last.lineno})",
-        )
+        where = f"(at {Path(last.filename).name}:{last.lineno})"
+        record.update(error_record(spec, f"{type(exc).__name__}: {exc} {where}"))
     if recording is not None and recording.enabled:
         logged = time.perf_counter()
         try:

@@ -53,8 +53,9 @@ def atomic_write(path: Path, write: Callable[[BinaryIO], None], durable: bool = 
 
 
 def write_json(path: Path, data: Any, durable: bool = True) -> None:
-    """JSON with sorted keys, written atomically (see :func:`atomic_write`)."""
-    text = json.dumps(data, indent=1, sort_keys=True, allow_nan=True) + "\n"
+    """Strict JSON (no NaN or Infinity) with sorted keys, written atomically
+    (see :func:`atomic_write`)."""
+    text = json.dumps(data, indent=1, sort_keys=True, allow_nan=False) + "\n"
     atomic_write(path, lambda handle: handle.write(text.encode()), durable)
 
 

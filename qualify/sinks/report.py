@@ -25,7 +25,6 @@ import numpy as np
 import pandas as pd
 
 from qualify import __version__
-from qualify.errors import QualifyError
 from qualify.evaluate.criteria import METRICS
 from qualify.evaluate.metrics import phasor
 from qualify.rig.params import Rig, idealisations
@@ -33,6 +32,7 @@ from qualify.shipped import TEMPLATES
 from qualify.sinks.files import atomic_write, read_json, sha256_of
 from qualify.sinks.plots import Band, Chart, Series, histogram, render
 from qualify.sinks.recording import RECORDING_FILE, layout_file
+from qualify.sinks.results import read_results
 from qualify.units import DEG_PER_RAD
 
 SIGNALS_FILE = "signals.parquet"
@@ -40,7 +40,7 @@ MANIFEST_ON_INDEX = 60
 _VERDICT_WORDS = {
     "pass": "PASS: all criteria met",
     "fail": "FAIL: criteria not met",
-    "error": "ERROR: runs did not complete",
+    "error": "ERROR: {errors} of {runs} run(s) did not complete or could not be judged",
 }
 
 
@@ -298,10 +298,30 @@ def _bode(document: dict[str, Any], folder: Path) -> list[str]:
 
 
 def _results(folder: Path) -> dict[str, Any]:
-    results_path = folder / "results.json"
-    if not results_path.is_file():
-        raise QualifyError(f"{folder}: no results.json; expected <out>/<campaign>")
-    return read_json(results_path)
+    return read_results(folder / "results.json")
+
+
+def _error_reason(record: dict[str, Any]) -> str:
+    """Why a run is in error: it did not complete, or criteria could not be evaluated."""
+    if record.get("error"):
+        return f"did not complete: {record['error']}"
+    return "; ".join(
+        f"{c['id']}: {c['message']}" for c in record["criteria"] if c["verdict"] == "error"
+    )
+
+
+def _rig_source(document: dict[str, Any]) -> str:
+    """The rig preset the campaign started from, and whether it set parameters on it."""
+    source = document["configuration"]["rig_source"]
+    preset = (
+        Path(source["from"]).name
+        if source["from"]
+        else "the default rig (the values of rigs/seed_rig.yaml)"
+    )
+    overrides = source["set"]
+    return preset + (
+        f", with {len(overrides)} parameter(s) set by the campaign" if overrides else ""
+    )
 
 
 def render_run_pages(folder: Path, jobs: int = 1, missing_only: bool = False) -> None:
@@ -343,9 +363,18 @@ def render_campaign_page(folder: Path) -> Path:
             else (s["limit"] - worst if sense == "max" else worst - s["limit"])
         )
         window = c["window"]
+        confidence = 100 * s["yield_confidence"]
+        yield_text = (
+            f"{s['yield_pct']:.1f} % (lower bound {s['yield_lower_bound_pct']:.1f} % "
+            f"at {confidence:g} % confidence)"
+        )
+        if s["min_yield_pct"] is not None:
+            judged = "lower bound" if s["judged_on"] == "lower_bound" else "observed yield"
+            yield_text += f"; {judged} >= {s['min_yield_pct']:g} % required"
         statistics.append(
             {
                 **s,
+                "yield_text": yield_text,
                 "requirement": c.get("requirement", ""),
                 "sense_words": "upper limit" if sense == "max" else "lower limit",
                 "limit_text": _limit_text(s["metric"], s["limit"], s["unit"]),
@@ -397,7 +426,9 @@ def render_campaign_page(folder: Path) -> Path:
             title = f"{s['id']}: {s['metric']} (yield {s['yield_pct']:.1f} %)"
             histograms.append(histogram(values, s["limit"], title, f"{s['metric']} [{s['unit']}]"))
     provenance = document["provenance"]
-    provenance_rows = [(k, v) for k, v in _flatten(provenance)]
+    provenance_rows = [
+        (k, v) for k, v in _flatten({k: v for k, v in provenance.items() if k != "judgements"})
+    ]
     configuration = [
         {"title": title, "rows": _flatten(document.get("configuration", {}).get(key) or {})}
         for key, title in (
@@ -429,7 +460,14 @@ def render_campaign_page(folder: Path) -> Path:
         provenance=provenance,
         provenance_rows=provenance_rows,
         verdict=document["verdict"],
-        verdict_words=_VERDICT_WORDS[document["verdict"]],
+        verdict_words=_VERDICT_WORDS[document["verdict"]].format(
+            errors=document["counts"]["error"], runs=len(runs)
+        ),
+        judgements=provenance.get("judgements", []),
+        limits_as_simulated=provenance["simulated_under"]["campaign_sha256"]
+        != provenance["campaign_sha256"],
+        inputs=document["inputs"],
+        rig_source=_rig_source(document),
         counts=document["counts"],
         statistics=statistics,
         runs=rows,
@@ -437,7 +475,9 @@ def render_campaign_page(folder: Path) -> Path:
         histograms=histograms,
         bode=_bode(document, folder),
         idealisations=idealised,
-        deviations=[r for r in runs if r["verdict"] == "error" and r.get("error")],
+        deviations=[
+            {"id": r["id"], "reason": _error_reason(r)} for r in runs if r["verdict"] == "error"
+        ],
         configuration=configuration,
         manifest=manifest[:MANIFEST_ON_INDEX],
         manifest_more=len(manifest) > MANIFEST_ON_INDEX,

@@ -10,8 +10,10 @@ from pathlib import Path
 from typing import Any
 
 from qualify import __version__
-from qualify.sinks.files import write_json
+from qualify.errors import OutputError
+from qualify.sinks.files import read_json, write_json
 
+RESULTS_FORMAT = 2  # of results.json; readers refuse another with a clear message
 _PACKAGES = ("numpy", "scipy", "numba", "pandas", "pydantic", "pyarrow", "rerun-sdk")
 
 
@@ -33,13 +35,17 @@ def git_commit(folder: Path) -> str | None:
 
 
 def provenance(campaign_file: Path, sha256: str, seed: int) -> dict[str, Any]:
-    """Where the results come from: campaign file and hash, software versions, date, seed."""
+    """Where the results come from: campaign file and hash, software versions, date, seed;
+    ``simulated_under`` the campaign hash, date and version the runs were simulated with
+    (the same until ``qualify judge`` re-judges them) and ``judgements`` the re-judgements
+    since (none yet)."""
     versions = {}
     for name in _PACKAGES:
         try:
             versions[name] = metadata.version(name)
         except metadata.PackageNotFoundError:
             versions[name] = None
+    date = now_utc()
     return {
         "campaign_file": str(campaign_file),
         "campaign_sha256": sha256,
@@ -47,11 +53,41 @@ def provenance(campaign_file: Path, sha256: str, seed: int) -> dict[str, Any]:
         "git_commit": git_commit(Path(__file__).resolve().parent),
         "python": platform.python_version(),
         "packages": versions,
-        "date_utc": dt.datetime.now(dt.UTC).isoformat(timespec="seconds"),
+        "date_utc": date,
         "seed": seed,
+        "simulated_under": {
+            "campaign_sha256": sha256,
+            "date_utc": date,
+            "qualify_version": __version__,
+        },
+        "judgements": [],
     }
+
+
+def now_utc() -> str:
+    """The current time in UTC, ISO 8601 to the second."""
+    return dt.datetime.now(dt.UTC).isoformat(timespec="seconds")
 
 
 def write_results(path: Path, document: dict[str, Any]) -> None:
     """Write ``results.json`` atomically."""
     write_json(path, document)
+
+
+def read_results(path: Path) -> dict[str, Any]:
+    """A campaign's ``results.json``, checked to be in the format this qualify writes."""
+    try:
+        document = read_json(path)
+    except FileNotFoundError:
+        raise OutputError(
+            f"{path.parent}: no results.json here; expected <out>/<campaign>"
+        ) from None
+    except (OSError, ValueError) as exc:
+        raise OutputError(f"{path}: not a readable results document ({exc})") from None
+    found = document.get("format_version", 1) if isinstance(document, dict) else None
+    if found != RESULTS_FORMAT:
+        raise OutputError(
+            f"{path}: results format {found}, this qualify {__version__} reads format "
+            f"{RESULTS_FORMAT}; run the campaign again with this version"
+        )
+    return document
