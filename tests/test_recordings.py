@@ -18,6 +18,7 @@ from rerun.chunk import RrdReader
 
 from qualify.cli import main
 from qualify.sinks import recording
+from qualify.sinks.parquet import read_run_signals
 from qualify.sinks.recording import (
     CampaignRecording,
     RecordingOptions,
@@ -73,9 +74,11 @@ def _series(path: Path, recording_id: str) -> dict[str, tuple[np.ndarray, np.nda
 
 def test_every_logged_signal_round_trips_against_the_stored_signals(campaign_folder: Path) -> None:
     run = "afsmc"
-    signals = pd.read_parquet(campaign_folder / "runs" / run / "signals.parquet")  # control rate
+    # control rate; the controller's diagnostics from controller.parquet
+    signals = read_run_signals(campaign_folder / "runs" / run)
     logged = _series(campaign_folder / "runs" / run / "recording.rrd", run)
     groups = logged_groups(list(signals.columns))
+    assert len(groups["/controller"]) == 2 + 4  # u, u applied and the AFSMC's diagnostics
     assert set(groups) <= set(logged)  # and the limit lines
     checked = 0
     for entity, series in groups.items():

@@ -1,7 +1,7 @@
 """Run a campaign's runs on local worker processes and write its results.
 
 Layout under ``<out>/<campaign>/``: ``runs/<run-id>/{signals.parquet,
-result.json}``, then ``results.json`` and ``junit.xml``. Each run is
+controller.parquet, result.json, ...}``, then ``results.json`` and ``junit.xml``. Each run is
 independent and seeded from the campaign, so results are the same for any
 number of workers. A finished run (its ``result.json``, written last and
 atomically) is kept if the campaign is interrupted, and skipped on
@@ -31,6 +31,7 @@ from qualify.run.worker import RESULT_FILE, execute_run
 from qualify.sim import Scenario, simulate
 from qualify.sinks.files import matches_entry, read_json
 from qualify.sinks.junit import write_junit
+from qualify.sinks.parquet import SIGNALS_FILE, is_current
 from qualify.sinks.recording import (
     RECORDING_FILE,
     CampaignRecording,
@@ -87,6 +88,8 @@ def _finished(folder: Path, spec: RunSpec, recording: RecordingOptions) -> dict[
     files = record.get("files", {})
     if not all(matches_entry(run_dir / name, entry) for name, entry in files.items()):
         return None
+    if SIGNALS_FILE in files and not is_current(run_dir / SIGNALS_FILE):
+        return None  # stored by an older qualify: its columns would not match the others'
     return record
 
 
@@ -292,7 +295,7 @@ def _execute(
                 document["recording"] = {"file": f"{name}.rrd", **campaign_recording.finish()}
             except RuntimeError as exc:  # the runs, results and report stand without it
                 document["recording_error"] = str(exc)
-        write_junit(folder / "junit.xml", name, runs)
+        write_junit(folder / "junit.xml", document)
         write_results(folder / "results.json", document)
     render_run_pages(folder, jobs=jobs, missing_only=True)  # the workers rendered theirs
     render_campaign_page(folder)

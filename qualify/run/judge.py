@@ -243,7 +243,7 @@ def judge_folder(folder: Path, campaign_file: Path | None = None, jobs: int = 1)
     for key in ("recording", "recording_error"):  # the campaign's recording is not re-made
         if key in previous:
             document[key] = previous[key]
-    write_junit(folder / "junit.xml", loaded.campaign.campaign.name, runs)
+    write_junit(folder / "junit.xml", document)
     write_results(folder / "results.json", document)
     render_campaign_report(folder, jobs)
     return Judgement(

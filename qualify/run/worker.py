@@ -19,8 +19,6 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
-import pyarrow as pa
-import pyarrow.parquet as pq
 
 from qualify.campaign.schema import ADAPTERS, SineTorqueReference
 from qualify.control import OpenLoop
@@ -43,7 +41,15 @@ from qualify.rig.analysis import (
 )
 from qualify.sim import Scenario, SimOptions, simulate
 from qualify.sim.simulate import TorqueReference
-from qualify.sinks.files import atomic_write, file_entry, write_json
+from qualify.sinks.files import file_entry, write_json
+from qualify.sinks.parquet import (
+    BASELINE_FILE,
+    CONTROLLER_FILE,
+    SIGNALS_FILE,
+    file_metadata,
+    write_parquet,
+    write_run_signals,
+)
 from qualify.sinks.recording import (
     RECORDING_FILE,
     RecordingOptions,
@@ -52,8 +58,6 @@ from qualify.sinks.recording import (
 )
 from qualify.sinks.report import CHART_COLUMNS, render_run_page
 
-SIGNALS_FILE = "signals.parquet"
-BASELINE_FILE = "baseline.parquet"
 RESULT_FILE = "result.json"
 SPEC_FILE = "spec.json"
 
@@ -121,21 +125,6 @@ def build(data: dict[str, Any]) -> tuple[Rig, Any, Scenario, SimOptions, RunCont
     return rig, controller, scenario, options, context
 
 
-def _write_parquet(path: Path, frame: pd.DataFrame, every: int = 1) -> None:
-    """Every ``every``-th row as LZ4 Parquet; the Arrow table is built from the columns
-    directly, not through pandas.
-
-    Floats are stored byte-stream split (their bytes grouped by significance:
-    1.18 against 1.49 MB for a 10 s run at 1 kHz, and read back in half the
-    time), without dictionary encoding (it only slows float columns). After
-    the split, LZ4 packs them within 1.3 % of zstd and writes them in two
-    thirds of the time (5.2 against 8.2 ms; read back 3.9 against 5.2 ms).
-    """
-    table = pa.table({name: frame[name].to_numpy()[::every] for name in frame.columns})
-    options = {"compression": "lz4", "use_dictionary": False, "use_byte_stream_split": True}
-    atomic_write(path, lambda handle: pq.write_table(table, handle, **options), durable=False)
-
-
 def judge(
     data: dict[str, Any], signals: pd.DataFrame, baseline: pd.DataFrame | None, context: RunContext
 ) -> list[dict[str, Any]]:
@@ -171,7 +160,8 @@ def record_header(spec: dict[str, Any]) -> dict[str, Any]:
 
 def error_record(spec: dict[str, Any], error: str) -> dict[str, Any]:
     """The record of a run that did not complete: every criterion ``error`` with the reason."""
-    criteria = not_evaluated(spec["data"].get("criteria", []), "the run did not complete")
+    reason = f"the run did not complete: {error}"
+    criteria = not_evaluated(spec["data"].get("criteria", []), reason)
     return {**record_header(spec), "verdict": ERROR, "criteria": criteria, "error": error}
 
 
@@ -206,10 +196,12 @@ def execute_run(
         stored = time.perf_counter()
         if baseline is not None:
             columns = ["time_s", "torque_ref_Nm", "torque_load_Nm", "torque_meas_Nm"]
-            _write_parquet(directory / BASELINE_FILE, baseline[columns])
+            rate = data["simulation"]["control_rate_Hz"]  # the baseline is stored at it
+            metadata = file_metadata("baseline", campaign, spec, columns, rate)
+            write_parquet(directory / BASELINE_FILE, baseline[columns], metadata)
         rate = data["simulation"]["control_rate_Hz"]
         stored_every = round(rate / (data["simulation"].get("storage_rate_Hz") or rate))
-        _write_parquet(directory / SIGNALS_FILE, signals, stored_every)
+        write_run_signals(directory, signals, campaign, spec, stored_every)
         timing["store_s"] = time.perf_counter() - stored
         record.update(
             verdict=worst_verdict([c["verdict"] for c in criteria]),
@@ -241,7 +233,8 @@ def execute_run(
     record["files"] = {
         p.name: file_entry(p)
         for p in (
-            directory / name for name in (SPEC_FILE, SIGNALS_FILE, BASELINE_FILE, RECORDING_FILE)
+            directory / name
+            for name in (SPEC_FILE, SIGNALS_FILE, CONTROLLER_FILE, BASELINE_FILE, RECORDING_FILE)
         )
         if p.is_file()
     }

@@ -1,62 +1,224 @@
-"""JUnit XML: one testcase per run and criterion, as Jenkins and GitLab read it."""
+"""JUnit XML of a campaign, as Jenkins (junit and xunit plugins), GitLab and junitparser read it.
+
+The CI verdict is the campaign's: the file has failures exactly when the
+campaign fails, errors exactly when it errors (the command line's exit status
+1), neither when it passes (exit status 0).
+
+- A criterion judged on a yield (``min_yield_pct`` set) is one testcase,
+  classname ``<campaign>.yield``: its yield against the minimum, a
+  ``<failure>`` when the campaign's statistics fail it, an ``<error>`` when a
+  run errored; each run's outcome for it is a line of its ``<system-out>``.
+- Every other criterion is one testcase per run, classname
+  ``<campaign>.<run id>``, name the criterion's id.
+- A run that errored keeps a testcase per criterion, marked ``<error>`` with
+  the run's error (from its record's criteria, or the campaign's criteria for
+  records that list none).
+- Jenkins splits a classname at its last dot into package and class, so the
+  run id's dots are replaced: ``.`` between digits becomes ``p``
+  (``frequency_Hz=24.5`` -> ``frequency_Hz=24p5``), any other ``.`` ``_``.
+- Times: a run's wall time shared among its criteria; a yield testcase the
+  sum of its runs' shares; the suite the sum of its testcases (the runs'
+  total wall time, not the elapsed time on several workers). ``timestamp``
+  is the campaign's date (``results.json`` provenance, ISO 8601, UTC).
+"""
 
 from __future__ import annotations
 
+import re
 import xml.etree.ElementTree as ET
 from pathlib import Path
 from typing import Any
 
 from qualify.sinks.files import atomic_write
 
+YIELD_CLASS = "yield"
+
 
 def _fmt(value: float | None) -> str:
     return "n/a" if value is None else f"{value:.6g}"
 
 
-def write_junit(path: Path, campaign: str, runs: list[dict[str, Any]]) -> None:
-    """Write ``junit.xml`` for the campaign's runs (failures carry value, limit and unit)."""
-    cases, failures, errors = [], 0, 0
-    for run in runs:
-        if run["verdict"] == "error" and not run.get("criteria"):
-            case = ET.Element(
-                "testcase",
-                classname=campaign,
-                name=f"{run['id']}",
-                time=f"{run.get('wall_s', 0):.3f}",
-            )
-            ET.SubElement(case, "error", message=run.get("error") or "run failed").text = run.get(
-                "error"
-            )
-            cases.append(case)
-            errors += 1
-            continue
-        for c in run["criteria"]:
-            case = ET.Element(
-                "testcase", classname=f"{campaign}.{run['id']}", name=c["id"], time="0"
-            )
-            limit = f"{_fmt(c['limit'])} {c['unit']}"
-            if c["verdict"] == "fail":
-                failures += 1
-                message = (
-                    f"{c['metric']} = {_fmt(c['value'])} {c['unit']}, limit {limit}, "
-                    f"margin {_fmt(c['margin'])} {c['unit']}"
-                )
-                ET.SubElement(case, "failure", message=message, type=c["metric"]).text = message
-            elif c["verdict"] == "error":
-                errors += 1
-                ET.SubElement(case, "error", message=c["message"], type=c["metric"]).text = c[
-                    "message"
-                ]
-            cases.append(case)
-    suite = ET.Element(
-        "testsuite",
-        name=campaign,
-        tests=str(len(cases)),
-        failures=str(failures),
-        errors=str(errors),
+def _seconds(value: float) -> str:
+    """A time as the xunit schema's SUREFIRE_TIME accepts it: digits, at most 3 decimals."""
+    return f"{max(value, 0.0):.3f}"
+
+
+def class_part(run_id: str) -> str:
+    """``run_id`` without dots, so Jenkins keeps it whole as the class name."""
+    return re.sub(r"(?<=\d)\.(?=\d)", "p", run_id).replace(".", "_")
+
+
+def run_results(run: dict[str, Any], criteria: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The run's criterion entries; for an errored run that lists none, one per campaign
+    criterion, with verdict error and the run's error as message."""
+    if run.get("criteria"):
+        return run["criteria"]
+    if run.get("verdict") != "error":
+        return []
+    message = run.get("error") or "run failed"
+    return [
+        {"id": k["id"], "metric": k.get("metric"), "verdict": "error", "message": message}
+        for k in criteria
+    ]
+
+
+def _outcome(c: dict[str, Any]) -> str:
+    """One line: a run's result for one criterion."""
+    if c.get("verdict") == "error":
+        return f"error: {c.get('message') or 'run failed'}"
+    unit = c.get("unit") or ""
+    return (
+        f"{c.get('verdict')}: {c.get('metric')} = {_fmt(c.get('value'))} {unit}, "
+        f"limit {_fmt(c.get('limit'))} {unit}, margin {_fmt(c.get('margin'))} {unit}"
     )
+
+
+def _failure_text(c: dict[str, Any]) -> str:
+    unit = c.get("unit") or ""
+    return (
+        f"{c['metric']} = {_fmt(c.get('value'))} {unit}, limit {_fmt(c.get('limit'))} {unit}, "
+        f"margin {_fmt(c.get('margin'))} {unit}"
+    )
+
+
+def yield_text(stats: dict[str, Any]) -> str:
+    """The yield against its minimum, with the confidence bound when the statistics have one."""
+    text = (
+        f"yield {stats.get('yield_pct', 0.0):.4g} % ({stats.get('passed', 0)} of "
+        f"{stats.get('runs', 0)} runs pass), minimum {stats.get('min_yield_pct'):g} %"
+    )
+    bound = stats.get("yield_lower_bound_pct")
+    if bound is not None:
+        confidence = stats.get("yield_confidence")
+        text += f", lower bound {bound:.4g} %"
+        if confidence is not None:
+            percent = confidence * 100 if confidence <= 1 else confidence
+            text += f" at {percent:g} % confidence"
+    if stats.get("judged_on"):
+        judged = "the lower bound" if stats["judged_on"] == "lower_bound" else stats["judged_on"]
+        text += f", judged on {judged}"
+    if stats.get("worst") is not None:
+        text += (
+            f"; worst {_fmt(stats['worst'])} {stats.get('unit') or ''} ({stats.get('worst_run')})"
+        )
+    return text
+
+
+def _case(classname: str, name: str, seconds: float) -> ET.Element:
+    return ET.Element("testcase", classname=classname, name=name, time=_seconds(seconds))
+
+
+def write_junit(path: Path, document: dict[str, Any]) -> None:
+    """Write ``junit.xml`` from the campaign's results document (``results.json``'s content)."""
+    campaign = document["campaign"]["name"]
+    criteria = document.get("criteria", [])
+    statistics = {s["id"]: s for s in document.get("statistics", [])}
+    on_yield = [k for k in criteria if k.get("min_yield_pct") is not None]
+    yield_ids = {k["id"] for k in on_yield}
+    runs = document.get("runs", [])
+
+    cases: list[ET.Element] = []
+    failures = errors = 0
+    total = 0.0
+    yield_time = dict.fromkeys(yield_ids, 0.0)
+    yield_lines: dict[str, list[str]] = {k: [] for k in yield_ids}
+    yield_errors: dict[str, list[str]] = {k: [] for k in yield_ids}
+    for run in runs:
+        results = run_results(run, criteria)
+        wall = float(run.get("wall_s") or 0.0)
+        classname = f"{campaign}.{class_part(run['id'])}"
+        if not results:  # no criteria at all
+            if run.get("verdict") == "error":
+                case = _case(classname, "run", wall)
+                message = run.get("error") or "run failed"
+                ET.SubElement(case, "error", message=message, type="error").text = message
+                errors += 1
+                cases.append(case)
+            total += wall
+            continue
+        share = wall / len(results)
+        for c in results:
+            total += share
+            if c["id"] in yield_ids:
+                yield_time[c["id"]] += share
+                yield_lines[c["id"]].append(f"{run['id']}: {_outcome(c)}")
+                if c.get("verdict") == "error":
+                    yield_errors[c["id"]].append(f"{run['id']}: {c.get('message') or 'error'}")
+                continue
+            case = _case(classname, c["id"], share)
+            if c.get("verdict") == "fail":
+                failures += 1
+                text = _failure_text(c)
+                ET.SubElement(case, "failure", message=text, type=c["metric"]).text = text
+            elif c.get("verdict") == "error":
+                errors += 1
+                text = c.get("message") or run.get("error") or "error"
+                ET.SubElement(
+                    case, "error", message=text, type=c.get("metric") or "error"
+                ).text = text
+            cases.append(case)
+
+    for k in on_yield:
+        cid = k["id"]
+        stats = statistics.get(cid, {})
+        case = _case(f"{campaign}.{YIELD_CLASS}", cid, yield_time[cid])
+        summary = yield_text({"min_yield_pct": k["min_yield_pct"], **stats})
+        if yield_errors[cid]:
+            errors += 1
+            text = f"{len(yield_errors[cid])} of {len(runs)} runs errored; {summary}"
+            ET.SubElement(case, "error", message=text, type="error").text = "\n".join(
+                [text, *yield_errors[cid]]
+            )
+        elif stats.get("verdict") == "fail":
+            failures += 1
+            ET.SubElement(case, "failure", message=summary, type=k["metric"]).text = summary
+        ET.SubElement(case, "system-out").text = "\n".join([summary, *yield_lines[cid]]) + "\n"
+        cases.append(case)
+
+    verdict = document.get("verdict")
+    if (verdict == "error" and errors == 0) or (verdict == "fail" and failures == 0):
+        # not reached from qualify's own records; kept so the CI verdict is the campaign's
+        case = _case(f"{campaign}.campaign", "verdict", 0.0)
+        text = f"the campaign's verdict is {verdict}"
+        ET.SubElement(case, "error" if verdict == "error" else "failure", message=text).text = text
+        cases.append(case)
+        errors += verdict == "error"
+        failures += verdict == "fail"
+
+    provenance = document.get("provenance") or {}
+    attributes = {
+        "name": campaign,
+        "tests": str(len(cases)),
+        "failures": str(failures),
+        "errors": str(errors),
+        "skipped": "0",
+        "time": _seconds(total),
+    }
+    if provenance.get("date_utc"):
+        attributes["timestamp"] = provenance["date_utc"]
+    suite = ET.Element("testsuite", attributes)
+    properties = ET.SubElement(suite, "properties")
+    counts = document.get("counts") or {}
+    for name, value in (
+        ("campaign", campaign),
+        ("verdict", verdict),
+        ("runs", len(runs)),
+        *((f"runs_{v}", counts.get(v)) for v in ("pass", "fail", "error")),
+        ("campaign_sha256", provenance.get("campaign_sha256")),
+        ("seed", provenance.get("seed")),
+        ("qualify_version", provenance.get("qualify_version")),
+    ):
+        if value is not None:
+            ET.SubElement(properties, "property", name=name, value=str(value))
     suite.extend(cases)
-    root = ET.Element("testsuites")
+    root = ET.Element(
+        "testsuites",
+        name=campaign,
+        tests=attributes["tests"],
+        failures=attributes["failures"],
+        errors=attributes["errors"],
+        time=attributes["time"],
+    )
     root.append(suite)
     ET.indent(root)
     data = ET.tostring(root, encoding="utf-8", xml_declaration=True) + b"\n"
