@@ -27,7 +27,10 @@ controllers:
 
 criteria:
   - {id: TT-1, requirement: ELS-TRQ-01, metric: torque_rms_pct, limit: 1.0, window: {start_s: 0.5},
-     min_yield_pct: 99}           # the campaign passes if 99 % of the runs do
+     min_yield_pct: 95, yield_confidence: 0.95}
+    # passes if the yield is >= 95 % with 95 % confidence (Clopper-Pearson lower bound):
+    # 120 runs all passing bound it at 97.5 %; an observed 99 % of 120 runs would not
+    # prove 99 % (one failure bounds it at 96.1 %)
   - {id: TT-2, requirement: ELS-TRQ-02, metric: torque_max_pct, limit: 3.0, window: {start_s: 0.5}}
   - {id: PT-2, requirement: EMA-POS-02, metric: position_max_deg, limit: 0.5 deg, window: {start_s: 0.5}}
 
