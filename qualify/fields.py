@@ -2,16 +2,42 @@
 
 from __future__ import annotations
 
-from typing import Annotated
+import typing
+from typing import Annotated, Any
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 Finite = Annotated[float, Field(allow_inf_nan=False)]
 Positive = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
 NonNegative = Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
 
 
+def _admits_numbers_only(annotation: Any) -> bool:
+    """Whether a field's type takes numbers but not booleans (``float``, ``int | None``)."""
+    kinds = set()
+    stack = [annotation]
+    while stack:
+        kind = stack.pop()
+        arguments = typing.get_args(kind)
+        if arguments and typing.get_origin(kind) is not typing.Literal:
+            stack.extend(arguments)
+        else:
+            kinds.add(kind)
+    return bool(kinds & {float, int}) and bool not in kinds
+
+
 class StrictModel(BaseModel):
-    """Frozen, rejects unknown keys, validates defaults: the base of every parameter model."""
+    """Frozen, rejects unknown keys, validates defaults, takes no boolean for a number (YAML's
+    ``true`` is not 1.0): the base of every parameter model."""
 
     model_config = ConfigDict(extra="forbid", frozen=True, validate_default=True)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _no_boolean_for_a_number(cls, data: Any) -> Any:
+        if isinstance(data, dict):
+            for name, value in data.items():
+                field = cls.model_fields.get(name) if isinstance(value, bool) else None
+                if field is not None and _admits_numbers_only(field.annotation):
+                    raise ValueError(f"{name}: expected a number, got {str(value).lower()}")
+        return data

@@ -34,7 +34,10 @@ from qualify.campaign.schema import (
     Dispersion,
     SineTorqueReference,
 )
-from qualify.errors import ParameterError
+from qualify.errors import ParameterError, QualifyError
+from qualify.io.tables import cell_text
+from qualify.loads import HingeTable
+from qualify.profiles import RecordedProfile
 from qualify.rig import Rig
 from qualify.rig.params import override_problem
 from qualify.sinks.files import file_entry, sha256_of
@@ -144,7 +147,26 @@ def _get_dotted(tree: dict[str, Any], dotted: list[str]) -> Any:
     return node
 
 
-def _apply(data: dict[str, Any], path: str, value: Any, prefix: str) -> None:
+def _files_resolved(model: Any, base: Path, where: str) -> Any:
+    """The profile or load with its file paths made absolute against the campaign's folder
+    (as the loader does for the campaign's own), each file checked to be readable."""
+    if isinstance(model, RecordedProfile):
+        model = model.model_copy(update={"file": base / model.file})
+        reader = model.load
+    elif isinstance(getattr(model, "coefficients", None), HingeTable):
+        table = model.coefficients.model_copy(update={"file": base / model.coefficients.file})
+        model = model.model_copy(update={"coefficients": table})
+        reader = table.splines
+    else:
+        return model
+    try:
+        reader()
+    except QualifyError as exc:
+        raise CampaignError(f"{where}: {exc}") from None
+    return model
+
+
+def _apply(data: dict[str, Any], path: str, value: Any, prefix: str, base: Path) -> None:
     """Set a parameter path (rig.x.y, controller.z, ...) in a run's data, validating it.
 
     ``prefix`` starts every error message, e.g. ``campaigns/x.yaml:12: matrix.``.
@@ -172,8 +194,8 @@ def _apply(data: dict[str, Any], path: str, value: Any, prefix: str) -> None:
         model = _ADAPTERS[root].validate_python(tree)
     except ValidationError as exc:
         problem = exc.errors()[0]["msg"].removeprefix("Value error, ")
-        raise CampaignError(f"{prefix}{path}: {problem} (got {value!r})") from None
-    data[root] = model.model_dump(mode="json")
+        raise CampaignError(f"{prefix}{path}: {problem} (got {cell_text(value)})") from None
+    data[root] = _files_resolved(model, base, f"{prefix}{path}").model_dump(mode="json")
 
 
 def _nominal(data: dict[str, Any], path: str) -> float:
@@ -208,6 +230,7 @@ def _label(value: Any) -> str:
 def expand(loaded: LoadedCampaign) -> list[RunSpec]:
     """All runs of the campaign, in a fixed order, each with a stable readable id."""
     c = loaded.campaign
+    base_folder = loaded.path.resolve().parent
     rate = c.simulation.control_rate_Hz
     storage = c.simulation.storage_rate_Hz or rate
     ratio = rate / storage
@@ -259,7 +282,8 @@ def expand(loaded: LoadedCampaign) -> list[RunSpec]:
                 if len(names) > 1:
                     labels.append(_label(name))
         for (path, _), value in zip(parameter_axes, combination[len(selectors) :], strict=True):
-            _apply(data, path, value, f"{loaded.locate(f'matrix.{path}')}: matrix.")
+            where = f"{loaded.locate(f'matrix.{path}')}: matrix."
+            _apply(data, path, value, where, base_folder)
             parameters[path] = value
             labels.append(f"{path.split('.')[-1]}={_label(value)}")
         _check_windows(loaded, data, "-".join(labels) or "nominal")
@@ -279,7 +303,7 @@ def expand(loaded: LoadedCampaign) -> list[RunSpec]:
                             f"{where}{path}: expected a numeric parameter"
                         ) from None
                     value = _draw(c.monte_carlo.dispersions[path], nominal, rng)
-                    _apply(run, path, value, where)
+                    _apply(run, path, value, where, base_folder)
                     run_parameters[path] = value
             own = np.random.Generator(
                 np.random.PCG64(np.random.SeedSequence([c.seed, draw, point]))

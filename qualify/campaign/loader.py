@@ -23,6 +23,7 @@ from ruamel.yaml.error import MarkedYAMLError
 
 from qualify.campaign.schema import Campaign
 from qualify.errors import ParameterError, QualifyError
+from qualify.io.tables import cell_text
 from qualify.loads import HingeTable
 from qualify.profiles import RecordedProfile
 from qualify.rig import Rig
@@ -49,12 +50,20 @@ class LoadedCampaign:
         return f"{self.path}:{_line_of(self.document, _split_path(dotted))}"
 
 
+MAX_YAML_BYTES = 1 << 20
+MAX_YAML_DEPTH = 32  # a campaign nests 6 levels (monte_carlo.dispersions.<path>.<field>)
+MAX_YAML_VALUES = 100_000  # a 2000-point matrix axis is 2000 values
+
+
 def _read_yaml(path: Path) -> Any:
     if not path.is_file():
         raise CampaignError(f"{path}: campaign file not found")
     yaml = YAML(typ="rt")  # round-trip loader: safe (no Python objects), keeps line numbers
     try:
-        return yaml.load(path.read_text(encoding="utf-8"))
+        size = path.stat().st_size
+        if size > MAX_YAML_BYTES:
+            raise CampaignError(f"{path}: {size} bytes; a campaign or rig file has at most 1 MB")
+        document = yaml.load(path.read_text(encoding="utf-8"))
     except MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         line = mark.line + 1 if mark is not None else 1
@@ -62,6 +71,36 @@ def _read_yaml(path: Path) -> Any:
         raise CampaignError(f"{path}:{line}: invalid YAML: {problem}") from None
     except UnicodeDecodeError:
         raise CampaignError(f"{path}: not a UTF-8 text file") from None
+    except RecursionError:
+        raise CampaignError(
+            f"{path}: invalid YAML: nested more deeply than Python can read"
+        ) from None
+    except ValueError as exc:  # the constructor's own limits, e.g. integer digits
+        problem = str(exc).split(";")[0]
+        raise CampaignError(f"{path}: invalid YAML: {problem}") from None
+    _check_extent(path, document)
+    return document
+
+
+def _check_extent(path: Path, document: Any) -> None:
+    """Refuse YAML that nests too deeply or whose aliases expand it beyond any campaign."""
+    stack, values = [(document, 1)], 0
+    while stack:
+        node, depth = stack.pop()
+        values += 1
+        if values > MAX_YAML_VALUES:
+            raise CampaignError(
+                f"{path}: more than {MAX_YAML_VALUES} values once its aliases are expanded; "
+                "expected a campaign (aliases that repeat aliases multiply)"
+            )
+        if depth > MAX_YAML_DEPTH:
+            raise CampaignError(
+                f"{path}: nested more than {MAX_YAML_DEPTH} levels deep; expected a campaign"
+            )
+        if isinstance(node, dict):
+            stack.extend((value, depth + 1) for value in node.values())
+        elif isinstance(node, list):
+            stack.extend((item, depth + 1) for item in node)
 
 
 def _split_path(dotted: str) -> list[Any]:
@@ -183,7 +222,7 @@ def _describe(err: dict[str, Any], loc: tuple[Any, ...], document: Any) -> str:
 def _with_input(message: str, err: dict[str, Any]) -> str:
     """Append what was given, unless the message says it already or it is a whole mapping."""
     if "input" in err and not isinstance(err["input"], dict | list) and "got " not in message:
-        message += f" (got {err['input']!r})"
+        message += f" (got {cell_text(err['input'])})"
     return message
 
 
@@ -243,6 +282,11 @@ def _rig_of(campaign: Campaign, path: Path, document: Any) -> Rig:
                 f"rig file not found: {rig_path}"
             )
         rig_document = _read_yaml(rig_path)
+        if rig_document is not None and not isinstance(rig_document, dict):
+            raise CampaignError(
+                f"{rig_path}:1: expected a mapping of rig parameters (loading_motor, shaft, "
+                f"friction, ...), got {'a list' if isinstance(rig_document, list) else 'text'}"
+            )
         try:
             rig = Rig.model_validate(rig_document or {})
         except ValidationError as exc:

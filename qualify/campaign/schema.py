@@ -61,6 +61,17 @@ class CampaignInfo(StrictModel):
 
     name: Identifier = Field(description="Campaign id; also the name of its output folder.")
     description: str = Field("", description="One or two sentences for the report.")
+
+    @field_validator("name")
+    @classmethod
+    def _name_is_a_folder_name(cls, value: str) -> str:
+        if "." in value:  # <out>/index.html, <out>/x.rrd, ..., and never '..'
+            raise ValueError(
+                f"expected letters, digits, '_' and '-' (a folder beside <out>/index.html), "
+                f"got {value!r}"
+            )
+        return value
+
     unit_under_test: dict[str, str] = Field(
         default_factory=dict,
         description="Identification of the unit under test (e.g. name, part_number, serial).",

@@ -423,8 +423,7 @@ def evaluate(
             result.note or f"the {metric_name} is {value}",
             reading,
         )
-    margin = limit - value if metric.sense == "max" else value - limit
-    verdict = PASS if margin >= 0 else FAIL
+    margin, verdict = judge_value(metric_name, limit, value)
     return CriterionResult(
         criterion_id,
         metric_name,
@@ -436,6 +435,36 @@ def evaluate(
         result.time_s,
         reading=reading,
     )
+
+
+def judge_value(metric_name: str, limit: float, value: float) -> tuple[float, str]:
+    """(margin, verdict) of a finite metric value against its limit: the margin is how far
+    inside the limit the value is, in the metric's unit; pass when it is >= 0."""
+    sense = METRICS[metric_name].sense
+    margin = limit - value if sense == "max" else value - limit
+    return margin, PASS if margin >= 0 else FAIL
+
+
+def verdicts_hold(record: dict, criteria: list[dict]) -> bool:
+    """Whether a stored run record's verdicts follow from its values under ``criteria``
+    (the run's specification's): a verdict edited by hand, or a record of another shape,
+    does not hold."""
+    results = record.get("criteria")
+    if not isinstance(results, list) or [
+        r.get("id") if isinstance(r, dict) else None for r in results
+    ] != [k["id"] for k in criteria]:
+        return False
+    for result, k in zip(results, criteria, strict=True):
+        value, verdict = result.get("value"), result.get("verdict")
+        if result.get("limit") != k["limit"] or result.get("metric") != k["metric"]:
+            return False
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            if value is not None or verdict not in (FAIL, ERROR):
+                return False
+        elif (result.get("margin"), verdict) != judge_value(k["metric"], k["limit"], value):
+            return False
+    verdicts = [r["verdict"] for r in results]
+    return record.get("verdict") == (ERROR if record.get("error") else worst_verdict(verdicts))
 
 
 def not_evaluated(criteria: list[dict], reason: str) -> list[dict]:

@@ -33,6 +33,7 @@ from pydantic import Field, PrivateAttr
 
 from qualify.errors import QualifyError
 from qualify.fields import Finite, NonNegative, Positive, StrictModel
+from qualify.io.tables import read_csv_table
 from qualify.loads.atmosphere import GAMMA, density, speed_of_sound, temperature_pressure
 from qualify.profiles.base import FlightConditions
 from qualify.units import RAD_PER_DEG
@@ -120,9 +121,7 @@ def _read_table(
 ) -> tuple[RectBivariateSpline, RectBivariateSpline, np.ndarray, np.ndarray]:
     from scipy.interpolate import RectBivariateSpline
 
-    if not path.is_file():
-        raise LoadError(f"{path}: hinge-moment table not found")
-    frame = pd.read_csv(path, skipinitialspace=True)
+    frame = read_csv_table(path, "hinge-moment table", LoadError)
     needed = ["mach", "local_angle_deg", "normal_force_coeff", "center_of_pressure_frac"]
     missing = [c for c in needed if c not in frame.columns]
     if missing:

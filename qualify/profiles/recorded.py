@@ -33,6 +33,7 @@ from pydantic import Field, PrivateAttr
 
 from qualify.errors import QualifyError
 from qualify.fields import StrictModel
+from qualify.io.tables import cell_text, read_csv_table
 from qualify.profiles.base import Command, FlightConditions
 from qualify.profiles.synthetic import ConstantFlight
 from qualify.units import RAD_PER_DEG
@@ -48,6 +49,15 @@ _UNITS = {
     "airspeed": {"m_s": 1.0},
 }
 _REQUIRED = ("time", "theta_cmd")
+# physically possible values in SI (a fin deflects less than half a turn, alpha within
+# +-90 deg): a cell outside is a corrupt or misread file, not a flight
+_PLAUSIBLE = {
+    "theta_cmd": (-np.pi, np.pi),
+    "alpha": (-np.pi / 2, np.pi / 2),
+    "mach": (0.0, 30.0),
+    "airspeed": (0.0, 1e4),
+    "altitude": (-1e3, 1e5),
+}
 
 
 class ProfileError(QualifyError):
@@ -94,12 +104,7 @@ def _channel_columns(frame: pd.DataFrame, path: Path) -> dict[str, tuple[str, fl
 
 
 def _read(path: Path, max_gap_s: float | None) -> _Record:
-    if not path.is_file():
-        raise ProfileError(f"{path}: profile file not found")
-    try:
-        frame = pd.read_csv(path, skipinitialspace=True)
-    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
-        raise ProfileError(f"{path}: not a readable CSV file ({exc})") from None
+    frame = read_csv_table(path, "profile file", ProfileError)
     columns = _channel_columns(frame, path)
     values: dict[str, np.ndarray] = {}
     for channel, (column, factor) in columns.items():
@@ -107,10 +112,18 @@ def _read(path: Path, max_gap_s: float | None) -> _Record:
         bad = np.flatnonzero(~np.isfinite(data))
         if bad.size:
             line = bad[0] + 2  # header is line 1
-            raw = frame[column].iloc[bad[0]]
+            raw = cell_text(frame[column].iloc[bad[0]])
             raise ProfileError(
-                f"{path}:{line}: column {column!r}: expected a finite number, got {raw!r}"
+                f"{path}:{line}: column {column!r}: expected a finite number, got {raw}"
             )
+        if channel in _PLAUSIBLE:
+            low, high = (bound / factor for bound in _PLAUSIBLE[channel])
+            outside = np.flatnonzero((data < low) | (data > high))
+            if outside.size:
+                raise ProfileError(
+                    f"{path}:{outside[0] + 2}: column {column!r}: {data[outside[0]]:g} is "
+                    f"outside [{low:g}, {high:g}], what a flight record can hold"
+                )
         values[channel] = data * factor
     t = values["time"]
     if t.size < 4:

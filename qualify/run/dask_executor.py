@@ -68,6 +68,11 @@ def dask_client(scheduler: str | None, workers: int) -> Iterator[Any]:
             client = Client(scheduler, timeout="3s")
         except (OSError, TimeoutError) as exc:
             raise QualifyError(f"cannot reach the Dask scheduler at {scheduler}: {exc}") from None
+        except (ValueError, TypeError) as exc:  # not an address distributed can parse
+            raise QualifyError(
+                f"--scheduler {scheduler}: not a scheduler address ({exc}); expected "
+                "tcp://host:port"
+            ) from None
         try:
             yield client
         finally:

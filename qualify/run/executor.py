@@ -24,10 +24,11 @@ from tqdm import tqdm
 from qualify.campaign.expand import RunSpec, campaign_inputs
 from qualify.campaign.loader import CampaignError, LoadedCampaign
 from qualify.control import OpenLoop
-from qualify.evaluate.criteria import ERROR, FAIL, PASS
+from qualify.errors import OutputError
+from qualify.evaluate.criteria import ERROR, FAIL, PASS, verdicts_hold
 from qualify.evaluate.statistics import campaign_verdict, criterion_statistics
 from qualify.rig import Rig
-from qualify.run.worker import RESULT_FILE, execute_run
+from qualify.run.worker import RESULT_FILE, RUN_FILES, execute_run
 from qualify.sim import Scenario, simulate
 from qualify.sinks.files import matches_entry, read_json
 from qualify.sinks.junit import write_junit
@@ -65,10 +66,16 @@ def _prepare_folder(folder: Path, resume: bool) -> None:
         raise CampaignError(
             f"{folder}: exists and is not a qualify campaign output; not touching it"
         )
-    if folder.exists() and not resume:
-        shutil.rmtree(folder)
-    (folder / "runs").mkdir(parents=True, exist_ok=True)
-    (folder / MARKER).touch()
+    try:
+        if folder.exists() and not resume:
+            shutil.rmtree(folder)
+        (folder / "runs").mkdir(parents=True, exist_ok=True)
+        (folder / MARKER).touch()
+    except OSError as exc:
+        where = exc.filename or folder
+        raise OutputError(
+            f"{where}: cannot write the campaign's outputs ({exc.strerror})"
+        ) from None
 
 
 def _finished(folder: Path, spec: RunSpec, recording: RecordingOptions) -> dict[str, Any] | None:
@@ -80,12 +87,18 @@ def _finished(folder: Path, spec: RunSpec, recording: RecordingOptions) -> dict[
         record = read_json(run_dir / RESULT_FILE)
     except (OSError, ValueError):
         return None
+    if not isinstance(record, dict) or record.get("id") != spec.id:
+        return None
+    if not verdicts_hold(record, spec.data["criteria"]):  # recomputed, not trusted
+        return None
     if (record.get("inputs_sha256"), record.get("criteria_sha256")) != (
         spec.inputs_sha256,
         spec.criteria_sha256,
     ):
         return None
-    files = record.get("files", {})
+    files = record.get("files")
+    if not isinstance(files, dict) or not set(files) <= set(RUN_FILES):
+        return None
     if not all(matches_entry(run_dir / name, entry) for name, entry in files.items()):
         return None
     if SIGNALS_FILE in files and not is_current(run_dir / SIGNALS_FILE):

@@ -144,10 +144,18 @@ def rejudge_run(spec: dict[str, Any], run_dir: str, old: dict[str, Any]) -> tupl
     if old.get("error"):  # the run did not complete: its criteria stay unevaluated
         return {**old, **error_record(spec, old["error"]), **judged}, False
     files = old.get("files", {})
+    for name, entry in files.items():
+        if name in (SIGNALS_FILE, BASELINE_FILE) and not matches_entry(directory / name, entry):
+            raise OutputError(
+                f"{directory / name}: missing, or its size or SHA-256 is not what the run's "
+                "result.json recorded; run the campaign again with qualify run --resume "
+                "(it runs damaged runs again)"
+            )
     needs_baseline = any(c["metric"] == "surplus_suppression_pct" for c in data["criteria"])
-    stored = _full_rate(spec) and all(
-        name in files and matches_entry(directory / name, files[name])
-        for name in (SIGNALS_FILE, *((BASELINE_FILE,) if needs_baseline else ()))
+    stored = (
+        _full_rate(spec)
+        and SIGNALS_FILE in files
+        and (not needs_baseline or BASELINE_FILE in files)
     )
     if stored:
         signals = pd.read_parquet(directory / SIGNALS_FILE)

@@ -60,6 +60,8 @@ from qualify.sinks.report import CHART_COLUMNS, render_run_page
 
 RESULT_FILE = "result.json"
 SPEC_FILE = "spec.json"
+# the files a run's result.json lists (with size and SHA-256), in the order it lists them
+RUN_FILES = (SPEC_FILE, SIGNALS_FILE, CONTROLLER_FILE, BASELINE_FILE, RECORDING_FILE)
 
 
 def _sine_reference(spec: SineTorqueReference) -> TorqueReference:
@@ -231,12 +233,7 @@ def execute_run(
             record["recording_error"] = f"{type(exc).__name__}: {exc}"
         timing["log_s"] = time.perf_counter() - logged
     record["files"] = {
-        p.name: file_entry(p)
-        for p in (
-            directory / name
-            for name in (SPEC_FILE, SIGNALS_FILE, CONTROLLER_FILE, BASELINE_FILE, RECORDING_FILE)
-        )
-        if p.is_file()
+        p.name: file_entry(p) for p in (directory / name for name in RUN_FILES) if p.is_file()
     }
     record["wall_s"] = time.perf_counter() - start
     record["timing"] = timing

@@ -63,7 +63,7 @@ def matches_entry(path: Path, entry: dict[str, Any]) -> bool:
     """Whether the file at ``path`` is the one :func:`file_entry` described."""
     try:
         return path.stat().st_size == entry["size"] and sha256_of(path) == entry["sha256"]
-    except OSError:
+    except (OSError, KeyError, TypeError):  # no such file, or an entry of another shape
         return False
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import datetime as dt
 import platform
+import re
 import subprocess
 from importlib import metadata
 from pathlib import Path
@@ -13,6 +14,7 @@ from qualify import __version__
 from qualify.errors import OutputError
 from qualify.sinks.files import read_json, write_json
 
+RUN_ID = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.=-]*")  # what expand makes; never a path
 RESULTS_FORMAT = 2  # of results.json; readers refuse another with a clear message
 _PACKAGES = ("numpy", "scipy", "numba", "pandas", "pydantic", "pyarrow", "rerun-sdk")
 
@@ -89,5 +91,15 @@ def read_results(path: Path) -> dict[str, Any]:
         raise OutputError(
             f"{path}: results format {found}, this qualify {__version__} reads format "
             f"{RESULTS_FORMAT}; run the campaign again with this version"
+        )
+    runs = document.get("runs")
+    if not isinstance(runs, list) or not all(
+        isinstance(r, dict) and isinstance(r.get("id"), str) and RUN_ID.fullmatch(r["id"])
+        for r in runs
+    ):
+        raise OutputError(
+            f"{path}: its runs are not what qualify writes (a run id that is not a folder "
+            "name, or a record of another shape); the folder was edited: run the campaign "
+            "again"
         )
     return document

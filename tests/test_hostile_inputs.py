@@ -1,0 +1,217 @@
+"""Broken and hostile inputs: one clear line naming the file or field, exit 2, no traceback,
+nothing half-written and earlier outputs untouched (issue 23's corpus, one case each)."""
+
+from __future__ import annotations
+
+import json
+import re
+from collections.abc import Callable
+from pathlib import Path
+
+import pytest
+
+from qualify.cli import main
+from tests.campaign_files import write_small
+
+TABLE_CAMPAIGN = """\
+campaign: {{name: hostile}}
+simulation: {{duration_s: 0.2}}
+actuator: coupled
+profiles:
+  sine: {{type: sine, amplitude_deg: 3, frequency_Hz: 1}}
+loads:
+  aero:
+    type: hinge_moment
+    fin: {{area_m2: 0.025, chord_m: 0.18, hinge_position_frac: 0.35}}
+    coefficients: {{type: table, file: {table}}}
+controllers:
+  afsmc: {{type: afsmc}}
+criteria:
+  - {{id: TT-1, metric: torque_rms_pct, limit: 1.0}}
+"""
+
+RECORDED_CAMPAIGN = """\
+campaign: {name: hostile}
+actuator: coupled
+profiles: {log: {type: recorded, file: log.csv}}
+loads: {spring: {type: proportional, gradient_Nm_per_deg: 5}}
+controllers: {afsmc: {type: afsmc}}
+criteria: [{id: PT-1, metric: position_max_deg, limit: 5 deg}]
+"""
+LOG = "time_s,theta_cmd_deg\n0,0\n0.1,1\n0.2,2\n0.3,1\n0.4,0\n"
+
+
+def _table(content: bytes) -> Callable[[Path], Path]:
+    def make(folder: Path) -> Path:
+        (folder / "table.csv").write_bytes(content)
+        (folder / "c.yaml").write_text(TABLE_CAMPAIGN.format(table="table.csv"))
+        return folder / "c.yaml"
+
+    return make
+
+
+def _text(campaign: str, **files: str) -> Callable[[Path], Path]:
+    def make(folder: Path) -> Path:
+        for name, content in files.items():
+            (folder / name.replace("_", ".")).write_text(content)
+        (folder / "c.yaml").write_text(campaign)
+        return folder / "c.yaml"
+
+    return make
+
+
+SECRET = "root:x:0:0:root:/root:/bin/bash\ndaemon:x:1:1:daemon:/usr/sbin:/usr/sbin/nologin\n"
+BOMB = "campaign: {name: bomb}\na0: &a0 [x, x, x, x, x, x, x, x, x, x]\n" + "".join(
+    f"a{i}: &a{i} [{', '.join([f'*a{i - 1}'] * 10)}]\n" for i in range(1, 9)
+)
+
+# (case, make the campaign in a folder -> its path, message pattern on the one error line)
+CASES = [
+    ("ragged-table", _table(b"mach,alpha\n0.5,0\n0.8,1,2,3\n"), r"table\.csv: not a CSV .*line 3"),
+    ("empty-table", _table(b""), r"table\.csv: empty; expected a header row"),
+    ("binary-table", _table(bytes(range(128, 256)) * 3), r"table\.csv: not a UTF-8 text file"),
+    ("system-file-as-table", _table(SECRET.encode()), r"table\.csv: (not a CSV|missing column)"),
+    (
+        "huge-value-in-a-profile",
+        _text(RECORDED_CAMPAIGN, log_csv=LOG.replace("0.2,2", "0.2,1e308")),
+        r"log\.csv:4: column 'theta_cmd_deg': 1e\+308 is outside \[-180, 180\]",
+    ),
+    (
+        "yaml-nested-50000-deep",
+        _text("campaign: {name: deep}\nseed: " + "[" * 50000 + "]" * 50000 + "\n"),
+        r"c\.yaml: invalid YAML: nested more deeply",
+    ),
+    (
+        "yaml-nested-40-deep",
+        _text("campaign: {name: deep}\nseed: " + "[" * 40 + "]" * 40 + "\n"),
+        r"c\.yaml: nested more than 32 levels deep",
+    ),
+    (
+        "5000-digit-integer",
+        _text("campaign: {name: big}\nseed: " + "9" * 5000 + "\n"),
+        r"c\.yaml: invalid YAML: Exceeds the limit \(4300 digits\)",
+    ),
+    ("alias-bomb", _text(BOMB), r"c\.yaml: more than 100000 values once its aliases"),
+    (
+        "missing-file-in-a-matrix",
+        _text(RECORDED_CAMPAIGN + "matrix: {profile.file: [log.csv, gone.csv]}\n", log_csv=LOG),
+        r"c\.yaml:7: matrix\.profile\.file: .*gone\.csv: profile file not found",
+    ),
+    (
+        "campaign-named-index.html",
+        _text(RECORDED_CAMPAIGN.replace("name: hostile", "name: index.html"), log_csv=LOG),
+        r"c\.yaml:1: campaign\.name: expected letters, digits",
+    ),
+    (
+        "boolean-as-a-number",
+        _text(RECORDED_CAMPAIGN.replace("gradient_Nm_per_deg: 5", "gradient_Nm_per_deg: true")),
+        r"c\.yaml:4: loads\.spring: gradient_Nm_per_deg: expected a number, got true",
+    ),
+    (
+        "rig-file-that-is-not-a-rig",
+        _text(RECORDED_CAMPAIGN + "rig: {from: passwd}\n", log_csv=LOG, passwd=SECRET),
+        r"passwd:1: expected a mapping of rig parameters .*got text$",
+    ),
+]
+
+
+@pytest.mark.parametrize(("case", "make", "pattern"), CASES, ids=[c[0] for c in CASES])
+def test_a_hostile_campaign_is_one_clear_line(tmp_path: Path, capsys, case, make, pattern) -> None:
+    path = make(tmp_path)
+    out = tmp_path / "out"
+    for command in (["validate", str(path)], ["run", str(path), "--out", str(out)]):
+        capsys.readouterr()
+        assert main(command) == 2, f"{case}: {command[0]}"
+        err = capsys.readouterr().err
+        lines = err.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith("qualify: error: "), err
+        assert re.search(pattern, lines[0]), lines[0]
+        assert "root:x:0" not in err  # no file's contents echoed
+    assert not out.exists()
+
+
+@pytest.fixture
+def finished(tmp_path: Path) -> Path:
+    """A small finished campaign (2 runs), its folder."""
+    campaign = write_small(tmp_path, runs=1, duration=0.3)
+    main(["run", str(campaign), "--out", str(tmp_path / "out"), "--jobs", "1", "--no-rerun"])
+    return tmp_path / "out" / "small"
+
+
+def _one_error_line(capsys, pattern: str) -> None:
+    err = capsys.readouterr().err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and re.search(pattern, lines[0]), err
+
+
+def test_out_that_is_a_file(tmp_path: Path, capsys) -> None:
+    campaign = write_small(tmp_path, runs=1, duration=0.3)
+    (tmp_path / "afile").write_text("keep me")
+    assert main(["run", str(campaign), "--out", str(tmp_path / "afile")]) == 2
+    _one_error_line(capsys, r"afile/small/runs: cannot write the campaign's outputs")
+    assert (tmp_path / "afile").read_text() == "keep me"
+
+
+def test_a_scheduler_that_is_not_an_address(tmp_path: Path, capsys) -> None:
+    pytest.importorskip("distributed")
+    campaign = write_small(tmp_path, runs=1, duration=0.3)
+    argv = ["run", str(campaign), "--out", str(tmp_path / "out"), "--executor", "dask"]
+    assert main([*argv, "--scheduler", "not-a-url"]) == 2
+    _one_error_line(capsys, r"--scheduler not-a-url: not a scheduler address")
+    assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("command", ["report", "judge"])
+def test_a_corrupt_results_file(finished: Path, capsys, command) -> None:
+    (finished / "results.json").write_text('{"runs": [')
+    assert main([command, str(finished)]) == 2
+    _one_error_line(capsys, r"results\.json: not a readable results document")
+
+
+@pytest.mark.parametrize("command", ["report", "judge"])
+def test_run_ids_that_point_outside_the_folder(finished: Path, capsys, command) -> None:
+    document = json.loads((finished / "results.json").read_text())
+    document["runs"][0]["id"] = "../../../escaped"
+    (finished / "results.json").write_text(json.dumps(document))
+    assert main([command, str(finished)]) == 2
+    _one_error_line(capsys, r"results\.json: its runs are not what qualify writes")
+    assert not (finished.parent.parent.parent / "escaped").exists()
+
+
+@pytest.mark.parametrize("damage", ["missing", "truncated"])
+def test_judge_of_damaged_signals_names_the_file(finished: Path, capsys, damage) -> None:
+    signals = finished / "runs" / "afsmc-mc0000" / "signals.parquet"
+    if damage == "missing":
+        signals.unlink()
+    else:
+        signals.write_bytes(signals.read_bytes()[:100])
+    before = (finished / "results.json").read_bytes()
+    assert main(["judge", str(finished)]) == 2
+    _one_error_line(capsys, r"afsmc-mc0000/signals\.parquet: missing, or its size or SHA-256")
+    assert (finished / "results.json").read_bytes() == before
+
+
+@pytest.mark.parametrize(
+    "edit",
+    [
+        lambda r: [],  # a result.json of the wrong shape
+        lambda r: {**r, "files": "x"},
+        lambda r: {**r, "verdict": "pass", "criteria": [{**r["criteria"][0], "verdict": "pass"}]},
+        lambda r: {**r, "criteria": [{**c, "verdict": "pass"} for c in r["criteria"]]},
+    ],
+    ids=["a-list", "files-not-a-mapping", "criteria-dropped", "verdicts-edited-by-hand"],
+)
+def test_resume_runs_again_a_run_whose_record_does_not_hold(finished: Path, capsys, edit) -> None:
+    record_file = finished / "runs" / "pid-mc0000" / "result.json"
+    original = json.loads(record_file.read_text())
+    assert any(c["verdict"] == "fail" for c in original["criteria"])  # the edit would hide it
+    record_file.write_text(json.dumps(edit(original)))
+    campaign = Path(
+        json.loads((finished / "results.json").read_text())["provenance"]["campaign_file"]
+    )
+    capsys.readouterr()
+    status = main(["run", str(campaign), "--out", str(finished.parent), "--resume", "--no-rerun"])
+    assert "1 resumed" in capsys.readouterr().out
+    again = json.loads(record_file.read_text())
+    assert again["criteria"] == original["criteria"] and again["verdict"] == original["verdict"]
+    assert status == 1
