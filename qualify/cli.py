@@ -90,38 +90,49 @@ def _campaign_file(path: Path) -> Path:
     return find_shipped(str(path)) or path  # a missing file is reported by the loader
 
 
-def _load_all(paths: list[Path]):
+def _load_all(args: argparse.Namespace, out: Path | None = None):
+    """Every campaign loaded, its cost checked against the machine (unless ``--force``),
+    then expanded; with ``out`` the free disk there is checked too."""
+    from qualify.campaign.cost import check_fits, estimate
     from qualify.campaign.expand import expand
     from qualify.campaign.loader import load_campaign
 
     loaded = []
-    for path in paths:
+    jobs = _jobs(args)
+    for path in args.campaigns:
         campaign = load_campaign(_campaign_file(path))
-        loaded.append((campaign, expand(campaign)))
-    names = [c.campaign.campaign.name for c, _ in loaded]
+        cost = estimate(campaign)
+        if not args.force:
+            check_fits(campaign, cost, jobs, args.max_runs, out)
+        loaded.append((campaign, expand(campaign), cost))
+    names = [c.campaign.campaign.name for c, _, _ in loaded]
     for name in names:
         if names.count(name) > 1:
             raise QualifyError(f"two campaigns are named {name!r}: their outputs would collide")
     return loaded
 
 
+def _jobs(args: argparse.Namespace) -> int:
+    return getattr(args, "jobs", None) or os.cpu_count() or 1
+
+
 def _validate(args: argparse.Namespace) -> int:
-    for campaign, specs in _load_all(args.campaigns):
-        print(f"{campaign.path}: ok, {len(specs)} run(s)")
+    for campaign, _, cost in _load_all(args):
+        print(f"{campaign.path}: ok, {cost.summary(_jobs(args))}")
     return EXIT_PASS
 
 
 def _run(args: argparse.Namespace) -> int:
     from qualify.run.executor import run_campaign
 
-    campaigns = _load_all(args.campaigns)  # everything is validated before anything runs
-    jobs = args.jobs or os.cpu_count() or 1
+    campaigns = _load_all(args, args.out)  # everything is validated before anything runs
+    jobs = _jobs(args)
     from qualify.run.dask_executor import SCHEDULER_ENV
 
     scheduler = args.scheduler or os.environ.get(SCHEDULER_ENV)
     status = EXIT_PASS
     summary: list[tuple[str, str, str, str, str]] = []
-    for loaded, specs in campaigns:
+    for loaded, specs, _ in campaigns:
         executor = args.executor or loaded.campaign.execution.executor
         address = scheduler or loaded.campaign.execution.scheduler
         start = time.perf_counter()
@@ -256,6 +267,18 @@ def _init(args: argparse.Namespace) -> int:
 CAMPAIGN_HELP = "a campaign file, or a shipped campaign's name (qualify list)"
 
 
+MAX_RUNS = 100_000  # a campaign beyond this needs --max-runs or --force
+
+
+def _cost_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument(
+        "--max-runs", type=int, default=MAX_RUNS, help=f"refuse more runs ({MAX_RUNS})"
+    )
+    parser.add_argument(
+        "--force", action="store_true", help="run even what exceeds the run cap, memory or disk"
+    )
+
+
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="qualify", description=__doc__.splitlines()[0])
     parser.add_argument("--version", action="version", version=f"qualify {__version__}")
@@ -266,6 +289,7 @@ def _parser() -> argparse.ArgumentParser:
     run.add_argument("--out", type=Path, default=Path("reports"), help="output folder (reports/)")
     run.add_argument("--jobs", type=int, default=None, help="worker processes (all cores)")
     run.add_argument("--resume", action="store_true", help="keep finished runs, do the rest")
+    _cost_arguments(run)
     run.add_argument("--no-progress", action="store_true", help="no progress bar")
     run.add_argument("--no-rerun", action="store_true", help="write no Rerun recordings")
     run.add_argument(
@@ -289,6 +313,8 @@ def _parser() -> argparse.ArgumentParser:
 
     validate = commands.add_parser("validate", help="check campaign files without running")
     validate.add_argument("campaigns", nargs="+", type=Path, metavar="CAMPAIGN", help=CAMPAIGN_HELP)
+    validate.add_argument("--jobs", type=int, default=None, help="workers to estimate for")
+    _cost_arguments(validate)
     validate.set_defaults(handler=_validate)
 
     judge = commands.add_parser("judge", help="re-evaluate stored runs against the criteria")

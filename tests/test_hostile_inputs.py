@@ -215,3 +215,72 @@ def test_resume_runs_again_a_run_whose_record_does_not_hold(finished: Path, caps
     again = json.loads(record_file.read_text())
     assert again["criteria"] == original["criteria"] and again["verdict"] == original["verdict"]
     assert status == 1
+
+
+RUNAWAY = """\
+campaign: {{name: runaway}}
+simulation: {{duration_s: {duration}, control_rate_Hz: {rate}}}
+actuator: locked
+controllers: {{ol: {{type: open_loop, amplitude_V: 1.0, frequency_Hz: 5.0}}}}
+criteria: [{{id: C, metric: control_effort_rms_V, limit: 5}}]
+{extra}
+"""
+
+
+@pytest.mark.parametrize(
+    ("duration", "rate", "extra", "pattern"),
+    [
+        (
+            0.1,
+            10000,
+            "matrix: {" + ", ".join(f"controller.p{i}: {list(range(100))}" for i in range(4)) + "}",
+            r"100000000 runs, more than the cap of 100000",
+        ),
+        (
+            0.1,
+            10000,
+            "matrix: {controller.amplitude_V: " + str(list(range(1, 1001))) + "}\n"
+            "monte_carlo: {runs: 100000, dispersions: {controller.frequency_Hz: "
+            "{distribution: uniform, low: 4, high: 6}}}",
+            r"100000000 runs, more than the cap",
+        ),
+        (
+            1e9,
+            10000,
+            "",
+            r"[\d.]+ PB of memory \(1 worker\(s\) of [\d.]+ PB: 10000000000000 control periods a run",
+        ),
+        (1.0, 1e9, "", r"[\d.]+ GB of memory \(1 worker\(s\) of [\d.]+ GB: 1000000000 control periods a run"),
+    ],
+    ids=["1e8-run-matrix", "1e5-draws-x-1e3-points", "duration-1e9-s", "rate-1e9-Hz"],
+)
+def test_a_runaway_campaign_is_refused_before_anything_runs(
+    tmp_path: Path, capsys, duration, rate, extra, pattern
+) -> None:
+    path = tmp_path / "c.yaml"
+    path.write_text(RUNAWAY.format(duration=duration, rate=rate, extra=extra))
+    for command in (["validate", str(path)], ["run", str(path), "--out", str(tmp_path / "out")]):
+        capsys.readouterr()
+        assert main(command) == 2
+        _one_error_line(capsys, r"c\.yaml: too large for this machine: " + pattern)
+    assert not (tmp_path / "out").exists()
+
+
+def test_the_run_cap_is_the_users_to_set(tmp_path: Path, capsys) -> None:
+    campaign = write_small(tmp_path, runs=3, duration=0.3)  # 6 runs
+    assert main(["validate", str(campaign), "--max-runs", "5"]) == 2
+    _one_error_line(capsys, r"6 runs, more than the cap of 5 \(--max-runs\)")
+    assert main(["validate", str(campaign), "--max-runs", "5", "--force"]) == 0
+    assert main(["validate", str(campaign), "--max-runs", "6"]) == 0
+    assert "6 run(s), 1.8 s simulated" in capsys.readouterr().out
+
+
+def test_the_disk_estimate_is_within_a_factor_of_two_of_what_is_written(tmp_path: Path) -> None:
+    from qualify.campaign.cost import estimate
+    from qualify.campaign.loader import load_campaign
+
+    campaign = write_small(tmp_path, runs=2, duration=1.0)
+    main(["run", str(campaign), "--out", str(tmp_path / "out"), "--jobs", "1"])
+    written = sum(p.stat().st_size for p in (tmp_path / "out").rglob("*") if p.is_file())
+    estimated = estimate(load_campaign(campaign)).disk_bytes
+    assert 0.5 < estimated / written < 2.0, (estimated, written)
