@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -36,8 +37,8 @@ def test_a_shipped_campaign_by_name(capsys, tmp_path: Path, monkeypatch) -> None
     monkeypatch.chdir(tmp_path)  # no such file here: the name is looked up
     assert main(["validate", "case-study", "aero_recorded"]) == 0
     out = capsys.readouterr().out.splitlines()
-    assert out[0].endswith("case_study.yaml: ok, 1 run(s)")
-    assert out[1].endswith("aero_recorded.yaml: ok, 4 run(s)")  # its rig, profiles and table
+    assert re.search(r"case_study\.yaml: ok, 1 run\(s\), 10 s simulated; about", out[0])
+    assert "aero_recorded.yaml: ok, 4 run(s), 48 s simulated" in out[1]  # rig, profiles, table
     assert main(["validate", "no-such-campaign"]) == 2
     assert "no-such-campaign: campaign file not found" in capsys.readouterr().err
 

@@ -248,9 +248,14 @@ criteria: [{{id: C, metric: control_effort_rms_V, limit: 5}}]
             1e9,
             10000,
             "",
-            r"[\d.]+ PB of memory \(1 worker\(s\) of [\d.]+ PB: 10000000000000 control periods a run",
+            r"[\d.]+ PB of memory \(1 worker\(s\) of [\d.]+ PB: 10000000000000 control periods",
         ),
-        (1.0, 1e9, "", r"[\d.]+ GB of memory \(1 worker\(s\) of [\d.]+ GB: 1000000000 control periods a run"),
+        (
+            1.0,
+            1e9,
+            "",
+            r"[\d.]+ GB of memory \(1 worker\(s\) of [\d.]+ GB: 1000000000 control periods a run",
+        ),
     ],
     ids=["1e8-run-matrix", "1e5-draws-x-1e3-points", "duration-1e9-s", "rate-1e9-Hz"],
 )

@@ -17,7 +17,6 @@ from pathlib import Path
 
 from qualify.campaign.loader import CampaignError, LoadedCampaign
 from qualify.campaign.schema import SELECTOR_AXES
-from qualify.sim.signals import SIGNAL_NAMES
 
 WORKER_BASE_BYTES = 350e6  # a worker process with the compiled kernel loaded
 BYTES_PER_STEP = 320.0  # peak memory per control period of one run (signals and copies)
@@ -26,6 +25,7 @@ SECONDS_PER_RUN = 0.03  # storing, judging and rendering a run, beyond its simul
 STORED_BYTES_PER_VALUE = 5.0  # a float in signals.parquet after byte-stream split and LZ4
 RECORDED_BYTES_PER_VALUE = 55.0  # a logged row x column in the run's .rrd and the campaign's copy
 PAGE_BYTES = 150e3  # a run's report page and its JSON files
+COLUMNS = 36  # signals.parquet's 30 and the controller's diagnostics (no compiled import here)
 
 
 @dataclass(frozen=True)
@@ -94,10 +94,9 @@ def estimate(loaded: LoadedCampaign) -> Cost:
     substeps = c.simulation.substeps or 4  # automatic: a few substeps a period
     stored_rows = duration * (c.simulation.storage_rate_Hz or rate)
     logged_rows = duration * c.logging.rate_Hz if c.logging.rerun else 0.0
-    columns = len(SIGNAL_NAMES) + 6  # and the controller's diagnostics
     per_run_disk = (
-        stored_rows * columns * STORED_BYTES_PER_VALUE * baseline
-        + logged_rows * columns * RECORDED_BYTES_PER_VALUE
+        stored_rows * COLUMNS * STORED_BYTES_PER_VALUE * baseline
+        + logged_rows * COLUMNS * RECORDED_BYTES_PER_VALUE
         + PAGE_BYTES
     )
     return Cost(
