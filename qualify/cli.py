@@ -12,9 +12,10 @@
 
 A CAMPAIGN is a file, or the name of a shipped campaign (``qualify list``).
 Exit status: 0 all pass, 1 a criterion failed or a run errored, 2 invalid
-input or usage, 130 interrupted. User mistakes are one clear message on
-stderr, never a traceback. Each command imports what it needs when it runs,
-so ``--help``, ``--version``, ``list`` and ``validate`` load no compiled code.
+input or usage, 130 interrupted (Ctrl-C), 143 terminated (SIGTERM). User
+mistakes are one clear message on stderr, never a traceback. Each command
+imports what it needs when it runs, so ``--help``, ``--version``, ``list``
+and ``validate`` load no compiled code.
 """
 
 from __future__ import annotations
@@ -29,7 +30,7 @@ from pathlib import Path
 from qualify import __version__
 from qualify.errors import QualifyError
 
-EXIT_PASS, EXIT_FAIL, EXIT_INVALID, EXIT_INTERRUPTED = 0, 1, 2, 130
+EXIT_PASS, EXIT_FAIL, EXIT_INVALID, EXIT_INTERRUPTED, EXIT_TERMINATED = 0, 1, 2, 130, 143
 
 
 def _demo(args: argparse.Namespace) -> int:
@@ -225,9 +226,11 @@ def _view(args: argparse.Namespace) -> int:
 
 
 def _report(args: argparse.Namespace) -> int:
+    from qualify.run.lock import folder_lock
     from qualify.sinks.report import render_campaign_report, render_index
 
-    page = render_campaign_report(args.folder, jobs=args.jobs or os.cpu_count() or 1)
+    with folder_lock(args.folder, "report"):
+        page = render_campaign_report(args.folder, jobs=args.jobs or os.cpu_count() or 1)
     render_index(args.folder.resolve().parent)
     print(f"{args.folder}: report written to {page}")
     return EXIT_PASS
@@ -356,14 +359,15 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of the ``qualify`` command; Ctrl-C at any point is one line and status 130."""
+    """Entry point of the ``qualify`` command; Ctrl-C (SIGTERM) at any point is one line and
+    status 130 (143)."""
     interrupted: list[int] = []
 
     def on_interrupt(signum: int, frame: object) -> None:
         interrupted.append(signum)
         raise KeyboardInterrupt
 
-    previous = signal.signal(signal.SIGINT, on_interrupt)
+    previous = {sig: signal.signal(sig, on_interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
     command = None
     try:
         args = _parser().parse_args(argv)
@@ -374,9 +378,9 @@ def main(argv: list[str] | None = None) -> int:
         status = args.handler(args)
         # an interrupt swallowed inside a library (while numba loads its cache, say) still
         # must not end as a pass
-        return _interrupted(command) if interrupted else status
+        return _interrupted(command, interrupted) if interrupted else status
     except KeyboardInterrupt:
-        return _interrupted(command)
+        return _interrupted(command, interrupted)
     except QualifyError as exc:
         print(f"qualify: error: {exc}", file=sys.stderr)
         return exc.exit_status
@@ -385,17 +389,32 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_PASS
     except Exception:
         if interrupted:  # compiled extensions may wrap the interrupt (pydantic-core: SchemaError)
-            return _interrupted(command)
+            return _interrupted(command, interrupted)
         raise
     finally:
-        signal.signal(signal.SIGINT, previous)
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
 
 
-def _interrupted(command: str | None) -> int:
+def _interrupted(command: str | None, signals: list[int]) -> int:
+    """One line, and 130 for Ctrl-C (SIGINT) or 143 for SIGTERM (128 + the signal)."""
     kept = "; finished runs are kept (use --resume)" if command == "run" else ""
-    print(f"qualify: interrupted{kept}", file=sys.stderr)
-    return EXIT_INTERRUPTED
+    terminated = signals[:1] == [signal.SIGTERM]
+    print(f"qualify: {'terminated' if terminated else 'interrupted'}{kept}", file=sys.stderr)
+    return EXIT_TERMINATED if terminated else EXIT_INTERRUPTED
+
+
+def entry() -> None:
+    """The console script: :func:`main`, then exit. After an interrupt the interpreter's
+    own teardown (about a second of freeing modules and caches) is skipped, so that the
+    command ends within a second of Ctrl-C or SIGTERM; every file is closed by then."""
+    status = main()
+    if status in (EXIT_INTERRUPTED, EXIT_TERMINATED):
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(status)
+    sys.exit(status)
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()

@@ -10,10 +10,9 @@ atomically) is kept if the campaign is interrupted, and skipped on
 
 from __future__ import annotations
 
-import multiprocessing
 import shutil
 from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import as_completed
 from contextlib import ExitStack
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -27,7 +26,9 @@ from qualify.control import OpenLoop
 from qualify.errors import OutputError
 from qualify.evaluate.criteria import ERROR, FAIL, PASS, verdicts_hold
 from qualify.evaluate.statistics import campaign_verdict, criterion_statistics
+from qualify.processes import worker_pool
 from qualify.rig import Rig
+from qualify.run.lock import folder_lock
 from qualify.run.worker import RESULT_FILE, RUN_FILES, execute_run
 from qualify.sim import Scenario, simulate
 from qualify.sinks.files import matches_entry, read_json
@@ -191,8 +192,7 @@ def _run_all(
     else:
         warm_up()
         release_finished_recordings()  # workers must not inherit streams of this process
-        context = multiprocessing.get_context("fork")  # workers inherit the compiled kernel
-        with ProcessPoolExecutor(max_workers=jobs, mp_context=context) as pool:
+        with worker_pool(jobs) as pool:  # forked: workers inherit the compiled kernel
             futures = [
                 pool.submit(execute_run, spec, run_dir, campaign, recording)
                 for spec, run_dir in work
@@ -239,6 +239,7 @@ def run_campaign(
             from qualify.run.dask_executor import dask_client
 
             client = stack.enter_context(dask_client(scheduler, jobs))
+        stack.enter_context(folder_lock(folder, "run"))
         return _execute(
             loaded,
             specs,
@@ -299,7 +300,13 @@ def _execute(
                 campaign_recording.add(record["index"], _recording_of(folder, record))
 
         work = [(asdict(spec), str(folder / "runs" / spec.id)) for spec in pending]
-        _run_all(work, name, recording, collect, jobs, executor, client)
+        try:
+            _run_all(work, name, recording, collect, jobs, executor, client)
+        except BaseException:  # interrupted: finished runs stay, partial ones go
+            for _, run_dir in work:
+                if not (Path(run_dir) / RESULT_FILE).is_file():
+                    shutil.rmtree(run_dir, ignore_errors=True)
+            raise
         bar.close()
         runs = [records[i] for i in sorted(records)]
         document = campaign_document(loaded, runs, campaign_inputs(loaded, specs))

@@ -19,8 +19,6 @@ the report says so.
 from __future__ import annotations
 
 import json
-import multiprocessing
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -33,7 +31,9 @@ from qualify.campaign.loader import CampaignError, LoadedCampaign, load_campaign
 from qualify.control import OpenLoop
 from qualify.errors import OutputError
 from qualify.evaluate.criteria import worst_verdict
+from qualify.processes import worker_pool
 from qualify.run.executor import campaign_document, configuration_of, warm_up
+from qualify.run.lock import folder_lock
 from qualify.run.worker import (
     BASELINE_FILE,
     RESULT_FILE,
@@ -178,13 +178,18 @@ def _rejudge_all(work: list[tuple[dict, str, dict]], jobs: int) -> list[tuple[di
     if jobs <= 1 or len(work) <= 1:
         return [rejudge_run(*w) for w in work]
     warm_up()
-    with ProcessPoolExecutor(jobs, mp_context=multiprocessing.get_context("fork")) as pool:
+    with worker_pool(jobs) as pool:
         return list(pool.map(_rejudge_job, work, chunksize=max(1, len(work) // (8 * jobs))))
 
 
 def judge_folder(folder: Path, campaign_file: Path | None = None, jobs: int = 1) -> Judgement:
     """Re-judge every run in ``folder`` under the campaign file's criteria (the one the
     runs were simulated from unless ``campaign_file`` names another)."""
+    with folder_lock(folder, "judge"):
+        return _judge_locked(folder, campaign_file, jobs)
+
+
+def _judge_locked(folder: Path, campaign_file: Path | None, jobs: int) -> Judgement:
     previous = read_results(folder / "results.json")
     path = campaign_file or Path(previous["provenance"]["campaign_file"])
     loaded: LoadedCampaign = load_campaign(path)

@@ -49,6 +49,7 @@ import rerun.blueprint as rrb
 import rerun_bindings
 
 from qualify.jit import jit
+from qualify.processes import die_with_parent
 from qualify.units import DEG_PER_RAD
 
 RECORDING_FILE = "recording.rrd"
@@ -603,6 +604,7 @@ class CampaignRecording:
             stdout=subprocess.PIPE,
             stderr=self._stderr,
             start_new_session=True,
+            preexec_fn=die_with_parent,  # killed with qualify, however qualify ends
         )
         resize = getattr(fcntl, "F_SETPIPE_SZ", None)  # Linux only
         for pipe in (self.process.stdin, self.process.stdout):

@@ -16,7 +16,6 @@ from __future__ import annotations
 import datetime as dt
 import functools
 import math
-from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -27,6 +26,7 @@ import pandas as pd
 from qualify import __version__
 from qualify.evaluate.criteria import METRICS
 from qualify.evaluate.metrics import phasor
+from qualify.processes import worker_pool
 from qualify.rig.params import Rig, idealisations
 from qualify.shipped import TEMPLATES
 from qualify.sinks.files import atomic_write, read_json, sha256_of
@@ -332,7 +332,7 @@ def render_run_pages(folder: Path, jobs: int = 1, missing_only: bool = False) ->
         runs = [r for r in runs if not (folder / "runs" / r["id"] / "index.html").is_file()]
     jobs_args = [(str(folder), document["campaign"]["name"], r) for r in runs]
     if jobs > 1 and len(jobs_args) > 8:
-        with ProcessPoolExecutor(max_workers=jobs) as pool:
+        with worker_pool(jobs) as pool:
             list(pool.map(_render_run_page_job, jobs_args, chunksize=16))
     else:
         for job in jobs_args:

@@ -1,0 +1,49 @@
+"""Worker processes that stop with the command: pools killed on Ctrl-C or SIGTERM, and
+children that die with their parent even when it is killed outright (Linux)."""
+
+from __future__ import annotations
+
+import ctypes
+import multiprocessing
+import signal
+import sys
+from collections.abc import Iterator
+from concurrent.futures import ProcessPoolExecutor
+from contextlib import contextmanager
+
+_PR_SET_PDEATHSIG = 1
+
+
+def die_with_parent() -> None:
+    """Ask the kernel to kill this process when its parent dies (a no-op off Linux)."""
+    if sys.platform.startswith("linux"):
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0)
+
+
+def _worker_started() -> None:
+    die_with_parent()
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
+
+
+@contextmanager
+def worker_pool(jobs: int) -> Iterator[ProcessPoolExecutor]:
+    """A pool of ``jobs`` forked workers (they inherit the loaded kernel). Leaving it by an
+    exception (Ctrl-C, SIGTERM, an error) cancels what is queued and kills what runs,
+    instead of waiting for every queued task as the executor's own exit does."""
+    pool = ProcessPoolExecutor(
+        max_workers=jobs,
+        mp_context=multiprocessing.get_context("fork"),
+        initializer=_worker_started,
+    )
+    try:
+        yield pool
+    except BaseException:
+        processes = list((pool._processes or {}).values())  # private: no public API in 3.11
+        pool.shutdown(wait=False, cancel_futures=True)
+        for process in processes:
+            process.kill()
+        for process in processes:
+            process.join()
+        raise
+    pool.shutdown()
