@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import re
+import subprocess
 from collections.abc import Callable
 from pathlib import Path
 
@@ -148,7 +149,7 @@ def test_out_that_is_a_file(tmp_path: Path, capsys) -> None:
     campaign = write_small(tmp_path, runs=1, duration=0.3)
     (tmp_path / "afile").write_text("keep me")
     assert main(["run", str(campaign), "--out", str(tmp_path / "afile")]) == 2
-    _one_error_line(capsys, r"afile/small/runs: cannot write the campaign's outputs")
+    _one_error_line(capsys, r"afile: expected a folder for the outputs, found a file")
     assert (tmp_path / "afile").read_text() == "keep me"
 
 
@@ -178,15 +179,18 @@ def test_run_ids_that_point_outside_the_folder(finished: Path, capsys, command) 
     assert not (finished.parent.parent.parent / "escaped").exists()
 
 
+@pytest.mark.parametrize("command", ["judge", "report"])
 @pytest.mark.parametrize("damage", ["missing", "truncated"])
-def test_judge_of_damaged_signals_names_the_file(finished: Path, capsys, damage) -> None:
+def test_damaged_signals_are_refused_naming_the_file(
+    finished: Path, capsys, damage, command
+) -> None:
     signals = finished / "runs" / "afsmc-mc0000" / "signals.parquet"
     if damage == "missing":
         signals.unlink()
     else:
         signals.write_bytes(signals.read_bytes()[:100])
     before = (finished / "results.json").read_bytes()
-    assert main(["judge", str(finished)]) == 2
+    assert main([command, str(finished)]) == 2
     _one_error_line(capsys, r"afsmc-mc0000/signals\.parquet: missing, or its size or SHA-256")
     assert (finished / "results.json").read_bytes() == before
 
@@ -289,3 +293,45 @@ def test_the_disk_estimate_is_within_a_factor_of_two_of_what_is_written(tmp_path
     written = sum(p.stat().st_size for p in (tmp_path / "out").rglob("*") if p.is_file())
     estimated = estimate(load_campaign(campaign)).disk_bytes
     assert 0.5 < estimated / written < 2.0, (estimated, written)
+
+
+@pytest.fixture
+def small_disk(tmp_path: Path):
+    """A 3 MB file system (tmpfs; needs root), grown to 64 MB by ``grow()``."""
+    mount = tmp_path / "disk"
+    mount.mkdir()
+    made = subprocess.run(
+        ["mount", "-t", "tmpfs", "-o", "size=3m", "tmpfs", str(mount)],
+        capture_output=True,
+        check=False,
+    )
+    if made.returncode != 0:
+        pytest.skip(f"cannot mount a small file system here: {made.stderr.decode().strip()}")
+
+    def grow() -> None:
+        subprocess.run(["mount", "-o", "remount,size=64m", str(mount)], check=True)
+
+    try:
+        yield mount, grow
+    finally:
+        subprocess.run(["umount", str(mount)], check=False)
+
+
+def test_a_full_disk_is_one_line_leaves_no_temporary_file_and_resumes(
+    tmp_path: Path, small_disk, capsys
+) -> None:
+    mount, grow = small_disk
+    campaign = write_small(tmp_path, runs=3, duration=1.0)  # about 14 MB of output
+    out = mount / "out"
+    assert main(["run", str(campaign), "--out", str(out)]) == 2  # refused by its estimate
+    _one_error_line(capsys, r"too large for this machine: [\d.]+ MB of output, [\d.]+ MB free")
+    assert main(["run", str(campaign), "--out", str(out), "--force"]) == 2
+    err = capsys.readouterr().err
+    assert "qualify: error: " in err and "Traceback" not in err
+    assert re.search(r"no space left on the device \(the campaign needs about [\d.]+ MB", err)
+    assert not list(out.rglob("*.tmp"))
+    grow()
+    status = main(["run", str(campaign), "--out", str(out), "--resume"])
+    assert status in (0, 1)
+    document = json.loads((out / "small" / "results.json").read_text())
+    assert len(document["runs"]) == 6 and document["counts"]["error"] == 0

@@ -42,14 +42,15 @@ class Cost:
     def summary(self, jobs: int) -> str:
         """One line for ``validate`` and ``run``."""
         return (
-            f"{self.runs} run(s), {_quantity(self.simulated_s, 's')} simulated; about "
+            f"{self.runs} run(s), {quantity(self.simulated_s, 's')} simulated; about "
             f"{_duration(self.cpu_s / max(1, min(jobs, self.runs)))} on {jobs} worker(s), "
-            f"{_quantity(self.worker_bytes, 'B')} a worker, {_quantity(self.disk_bytes, 'B')} "
+            f"{quantity(self.worker_bytes, 'B')} a worker, {quantity(self.disk_bytes, 'B')} "
             "on disk"
         )
 
 
-def _quantity(value: float, unit: str) -> str:
+def quantity(value: float, unit: str) -> str:
+    """``value`` with an SI prefix, three significant digits (``13.9 MB``)."""
     for factor, prefix in ((1e15, "P"), (1e12, "T"), (1e9, "G"), (1e6, "M"), (1e3, "k")):
         if value >= factor:
             return f"{value / factor:.3g} {prefix}{unit}"
@@ -147,15 +148,15 @@ def check_fits(
     available = available_memory_bytes()
     if memory > available:
         problems.append(
-            f"{_quantity(memory, 'B')} of memory ({workers} worker(s) of "
-            f"{_quantity(cost.worker_bytes, 'B')}: {cost.steps_per_run} control periods a run), "
-            f"{_quantity(available, 'B')} available"
+            f"{quantity(memory, 'B')} of memory ({workers} worker(s) of "
+            f"{quantity(cost.worker_bytes, 'B')}: {cost.steps_per_run} control periods a run), "
+            f"{quantity(available, 'B')} available"
         )
     if out is not None:
         free = free_disk_bytes(out)
         if cost.disk_bytes > free:
             problems.append(
-                f"{_quantity(cost.disk_bytes, 'B')} of output, {_quantity(free, 'B')} free "
+                f"{quantity(cost.disk_bytes, 'B')} of output, {quantity(free, 'B')} free "
                 f"under {out}"
             )
     if problems:

@@ -10,6 +10,7 @@ atomically) is kept if the campaign is interrupted, and skipped on
 
 from __future__ import annotations
 
+import errno
 import shutil
 from collections.abc import Callable
 from concurrent.futures import as_completed
@@ -20,6 +21,7 @@ from typing import Any
 
 from tqdm import tqdm
 
+from qualify.campaign.cost import estimate, free_disk_bytes, quantity
 from qualify.campaign.expand import RunSpec, campaign_inputs
 from qualify.campaign.loader import CampaignError, LoadedCampaign
 from qualify.control import OpenLoop
@@ -79,6 +81,25 @@ def _prepare_folder(folder: Path, resume: bool) -> None:
         ) from None
 
 
+def _remove_temporary_files(folder: Path) -> None:
+    """The temporary files of writes that failed (atomic writes leave none; a killed
+    process may)."""
+    for tmp in folder.rglob(".*.tmp"):
+        tmp.unlink(missing_ok=True)
+
+
+def _write_failure(loaded: LoadedCampaign, folder: Path, exc: OSError) -> str:
+    where = exc.filename or folder
+    if exc.errno == errno.ENOSPC:
+        needs = quantity(estimate(loaded).disk_bytes, "B")
+        free = quantity(free_disk_bytes(folder), "B")
+        return (
+            f"{where}: no space left on the device (the campaign needs about {needs}, {free} "
+            "free); the finished runs are kept: free space and run again with --resume"
+        )
+    return f"{where}: cannot write the campaign's outputs ({exc.strerror})"
+
+
 def _finished(folder: Path, spec: RunSpec, recording: RecordingOptions) -> dict[str, Any] | None:
     """The record of a run that need not run again: same inputs, every file it lists intact."""
     run_dir = folder / "runs" / spec.id
@@ -88,8 +109,8 @@ def _finished(folder: Path, spec: RunSpec, recording: RecordingOptions) -> dict[
         record = read_json(run_dir / RESULT_FILE)
     except (OSError, ValueError):
         return None
-    if not isinstance(record, dict) or record.get("id") != spec.id:
-        return None
+    if not isinstance(record, dict) or record.get("id") != spec.id or record.get("error"):
+        return None  # a run that did not complete runs again (a full disk, a lost worker)
     if not verdicts_hold(record, spec.data["criteria"]):  # recomputed, not trusted
         return None
     if (record.get("inputs_sha256"), record.get("criteria_sha256")) != (
@@ -240,17 +261,21 @@ def run_campaign(
 
             client = stack.enter_context(dask_client(scheduler, jobs))
         stack.enter_context(folder_lock(folder, "run"))
-        return _execute(
-            loaded,
-            specs,
-            folder,
-            jobs,
-            resume,
-            progress,
-            recording,
-            executor,
-            client,
-        )
+        try:
+            return _execute(
+                loaded,
+                specs,
+                folder,
+                jobs,
+                resume,
+                progress,
+                recording,
+                executor,
+                client,
+            )
+        except OSError as exc:  # a full disk or a folder that went away mid-campaign
+            _remove_temporary_files(folder)
+            raise OutputError(_write_failure(loaded, folder, exc)) from None
 
 
 def _execute(

@@ -23,7 +23,10 @@ def folder_lock(folder: Path, command: str) -> Iterator[None]:
         path.parent.mkdir(parents=True, exist_ok=True)
         handle = path.open("a+", encoding="utf-8")
     except OSError as exc:
-        raise OutputError(f"{exc.filename or path}: cannot write here ({exc.strerror})") from None
+        where = Path(exc.filename or path)
+        if where.exists() and not where.is_dir():
+            raise OutputError(f"{where}: expected a folder for the outputs, found a file") from None
+        raise OutputError(f"{where}: cannot write here ({exc.strerror})") from None
     with handle:
         try:
             fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)

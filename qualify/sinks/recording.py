@@ -611,6 +611,7 @@ class CampaignRecording:
             if resize is not None:
                 with contextlib.suppress(OSError):  # larger pipes: fewer wake-ups on both sides
                     fcntl.fcntl(pipe.fileno(), resize, PIPE_BYTES)
+        self._write_error: OSError | None = None
         self._writer = threading.Thread(target=self._write_output, daemon=True)
         self._writer.start()
         with contextlib.suppress(BrokenPipeError):  # the filter stopped; finish() reports why
@@ -620,15 +621,20 @@ class CampaignRecording:
         """Copy the filter's output to the file through one reused buffer, hashing it."""
         buffer = memoryview(bytearray(PIPE_BYTES))
         source = self.process.stdout.fileno()
-        with self.tmp.open("wb", buffering=0) as out:
-            while count := os.readv(source, [buffer]):
-                block = buffer[:count]
-                self._digest.update(block)
-                while block:
-                    block = block[out.write(block) :]
-                if (self._size + count) // RELEASE_BYTES > self._size // RELEASE_BYTES:
-                    _release_cache(out.fileno())  # hashed already: not read again
-                self._size += count
+        try:
+            with self.tmp.open("wb", buffering=0) as out:
+                while count := os.readv(source, [buffer]):
+                    block = buffer[:count]
+                    self._digest.update(block)
+                    while block:
+                        block = block[out.write(block) :]
+                    if (self._size + count) // RELEASE_BYTES > self._size // RELEASE_BYTES:
+                        _release_cache(out.fileno())  # hashed already: not read again
+                    self._size += count
+        except OSError as exc:  # a full disk: drain the filter (it must not block), say why
+            self._write_error = exc
+            while os.readv(source, [buffer]):
+                pass
 
     def __enter__(self) -> CampaignRecording:
         return self
@@ -668,6 +674,8 @@ class CampaignRecording:
             self.process.stdin.close()
         self.process.wait()
         self._writer.join()
+        if self._write_error is not None:
+            raise OSError(self._write_error.errno, self._write_error.strerror, str(self.target))
         if self.process.returncode != 0 or self._size == 0:
             self._stderr.seek(0)
             raise RuntimeError(f"rerun rrd filter failed: {self._stderr.read().strip()[-500:]}")

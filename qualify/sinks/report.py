@@ -24,12 +24,13 @@ import numpy as np
 import pandas as pd
 
 from qualify import __version__
+from qualify.errors import OutputError
 from qualify.evaluate.criteria import METRICS
 from qualify.evaluate.metrics import phasor
 from qualify.processes import worker_pool
 from qualify.rig.params import Rig, idealisations
 from qualify.shipped import TEMPLATES
-from qualify.sinks.files import atomic_write, read_json, sha256_of
+from qualify.sinks.files import atomic_write, matches_entry, read_json, sha256_of
 from qualify.sinks.plots import Band, Chart, Series, histogram, render
 from qualify.sinks.recording import RECORDING_FILE, layout_file
 from qualify.sinks.results import read_results
@@ -175,9 +176,11 @@ def render_run_page(
     them back from the run's signals file.
     """
     run_dir = folder / "runs" / record["id"]
-    spec = read_json(run_dir / "spec.json") if (run_dir / "spec.json").is_file() else {}
-    if signals is None and (run_dir / SIGNALS_FILE).is_file():
-        signals = pd.read_parquet(run_dir / SIGNALS_FILE, columns=list(CHART_COLUMNS))
+    spec_file = verified_file(run_dir, record, "spec.json")
+    spec = read_json(spec_file) if spec_file else {}
+    stored = verified_file(run_dir, record, SIGNALS_FILE) if signals is None else None
+    if stored is not None:
+        signals = pd.read_parquet(stored, columns=list(CHART_COLUMNS))
     charts = [] if signals is None else run_charts(signals, record, spec)
     criteria = [
         {
@@ -211,6 +214,22 @@ def render_run_page(
         )
     )
     _write(run_dir / "index.html", html, durable=False)  # rendered again by `qualify report`
+
+
+def verified_file(run_dir: Path, record: dict[str, Any], name: str) -> Path | None:
+    """A run's file as its record lists it (None if the run has none), after checking its
+    size and SHA-256: a damaged or replaced file is refused, never shown as the run's."""
+    entry = record.get("files", {}).get(name)
+    if entry is None:
+        return None
+    path = run_dir / name
+    if not matches_entry(path, entry):
+        raise OutputError(
+            f"{path}: missing, or its size or SHA-256 is not what the run's result.json "
+            "recorded; run the campaign again with qualify run --resume (it runs damaged "
+            "runs again)"
+        )
+    return path
 
 
 def _render_run_page_job(args: tuple[str, str, dict[str, Any]]) -> None:
@@ -248,9 +267,9 @@ def _bode(document: dict[str, Any], folder: Path) -> list[str]:
     settle_s = min(starts, default=0.0)
     by_controller: dict[str, list[tuple[float, complex]]] = {}
     for run in document["runs"]:
-        path = folder / "runs" / run["id"] / SIGNALS_FILE
-        spec_path = folder / "runs" / run["id"] / "spec.json"
-        if not path.is_file() or not spec_path.is_file():
+        path = verified_file(folder / "runs" / run["id"], run, SIGNALS_FILE)
+        spec_path = verified_file(folder / "runs" / run["id"], run, "spec.json")
+        if path is None or spec_path is None:
             continue
         frequency = read_json(spec_path)["torque_reference"]["frequency_Hz"]
         signals = pd.read_parquet(path)
