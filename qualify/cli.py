@@ -101,7 +101,7 @@ def _load_all(args: argparse.Namespace, out: Path | None = None):
     loaded = []
     jobs = _jobs(args)
     for path in args.campaigns:
-        campaign = load_campaign(_campaign_file(path))
+        campaign = load_campaign(_campaign_file(path), confine=args.confine)
         cost = estimate(campaign)
         if not args.force:
             check_fits(campaign, cost, jobs, args.max_runs, out)
@@ -279,6 +279,9 @@ def _cost_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--force", action="store_true", help="run even what exceeds the run cap, memory or disk"
+    )
+    parser.add_argument(
+        "--confine", action="store_true", help="read no file outside each campaign's folder"
     )
 
 

@@ -335,3 +335,40 @@ def test_a_full_disk_is_one_line_leaves_no_temporary_file_and_resumes(
     assert status in (0, 1)
     document = json.loads((out / "small" / "results.json").read_text())
     assert len(document["runs"]) == 6 and document["counts"]["error"] == 0
+
+
+def test_confine_keeps_every_read_inside_the_campaigns_folder(tmp_path: Path, capsys) -> None:
+    inside = tmp_path / "campaign"
+    inside.mkdir()
+    (inside / "log.csv").write_text(LOG)
+    (tmp_path / "outside.csv").write_text(LOG)
+    (inside / "linked.csv").symlink_to(tmp_path / "outside.csv")
+    path = inside / "c.yaml"
+    path.write_text(RECORDED_CAMPAIGN)
+    assert main(["validate", "--confine", str(path)]) == 0
+    for matrix, named in (
+        ("[log.csv, ../outside.csv]", "outside.csv"),
+        ("[log.csv, linked.csv]", "linked.csv"),
+    ):
+        path.write_text(RECORDED_CAMPAIGN + f"matrix: {{profile.file: {matrix}}}\n")
+        assert main(["validate", str(path)]) == 0  # trusted by default
+        capsys.readouterr()
+        assert main(["validate", "--confine", str(path)]) == 2
+        _one_error_line(
+            capsys, rf"c\.yaml:7: matrix\.profile\.file: .*{named} is outside the campaign's"
+        )
+    path.write_text(RECORDED_CAMPAIGN + "rig: {from: ../rig.yaml}\n")
+    (tmp_path / "rig.yaml").write_text("{}\n")
+    assert main(["validate", "--confine", str(path)]) == 2
+    _one_error_line(capsys, r"c\.yaml:7: rig\.from: .*rig\.yaml is outside the campaign's folder")
+
+
+def test_matrix_files_are_read_relative_to_the_campaign_not_the_current_folder(
+    tmp_path: Path, monkeypatch, capsys
+) -> None:
+    (tmp_path / "log.csv").write_text(LOG)
+    (tmp_path / "c.yaml").write_text(RECORDED_CAMPAIGN + "matrix: {profile.file: [log.csv]}\n")
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    monkeypatch.chdir(elsewhere)
+    assert main(["validate", str(tmp_path / "c.yaml")]) == 0

@@ -147,18 +147,21 @@ def _get_dotted(tree: dict[str, Any], dotted: list[str]) -> Any:
     return node
 
 
-def _files_resolved(model: Any, base: Path, where: str) -> Any:
+def _files_resolved(model: Any, loaded: LoadedCampaign, field: str, where: str) -> Any:
     """The profile or load with its file paths made absolute against the campaign's folder
-    (as the loader does for the campaign's own), each file checked to be readable."""
+    (as the loader does for the campaign's own), each file checked to be readable (and,
+    with ``--confine``, inside the campaign's folder)."""
+    base = loaded.path.resolve().parent
     if isinstance(model, RecordedProfile):
         model = model.model_copy(update={"file": base / model.file})
-        reader = model.load
+        file, reader = model.file, model.load
     elif isinstance(getattr(model, "coefficients", None), HingeTable):
         table = model.coefficients.model_copy(update={"file": base / model.coefficients.file})
         model = model.model_copy(update={"coefficients": table})
-        reader = table.splines
+        file, reader = table.file, table.splines
     else:
         return model
+    loaded.check_confined(file, field)
     try:
         reader()
     except QualifyError as exc:
@@ -166,7 +169,9 @@ def _files_resolved(model: Any, base: Path, where: str) -> Any:
     return model
 
 
-def _apply(data: dict[str, Any], path: str, value: Any, prefix: str, base: Path) -> None:
+def _apply(
+    data: dict[str, Any], path: str, value: Any, prefix: str, loaded: LoadedCampaign, field: str
+) -> None:
     """Set a parameter path (rig.x.y, controller.z, ...) in a run's data, validating it.
 
     ``prefix`` starts every error message, e.g. ``campaigns/x.yaml:12: matrix.``.
@@ -195,7 +200,7 @@ def _apply(data: dict[str, Any], path: str, value: Any, prefix: str, base: Path)
     except ValidationError as exc:
         problem = exc.errors()[0]["msg"].removeprefix("Value error, ")
         raise CampaignError(f"{prefix}{path}: {problem} (got {cell_text(value)})") from None
-    data[root] = _files_resolved(model, base, f"{prefix}{path}").model_dump(mode="json")
+    data[root] = _files_resolved(model, loaded, field, f"{prefix}{path}").model_dump(mode="json")
 
 
 def _nominal(data: dict[str, Any], path: str) -> float:
@@ -230,7 +235,6 @@ def _label(value: Any) -> str:
 def expand(loaded: LoadedCampaign) -> list[RunSpec]:
     """All runs of the campaign, in a fixed order, each with a stable readable id."""
     c = loaded.campaign
-    base_folder = loaded.path.resolve().parent
     rate = c.simulation.control_rate_Hz
     storage = c.simulation.storage_rate_Hz or rate
     ratio = rate / storage
@@ -283,7 +287,7 @@ def expand(loaded: LoadedCampaign) -> list[RunSpec]:
                     labels.append(_label(name))
         for (path, _), value in zip(parameter_axes, combination[len(selectors) :], strict=True):
             where = f"{loaded.locate(f'matrix.{path}')}: matrix."
-            _apply(data, path, value, where, base_folder)
+            _apply(data, path, value, where, loaded, f"matrix.{path}")
             parameters[path] = value
             labels.append(f"{path.split('.')[-1]}={_label(value)}")
         _check_windows(loaded, data, "-".join(labels) or "nominal")
@@ -303,7 +307,7 @@ def expand(loaded: LoadedCampaign) -> list[RunSpec]:
                             f"{where}{path}: expected a numeric parameter"
                         ) from None
                     value = _draw(c.monte_carlo.dispersions[path], nominal, rng)
-                    _apply(run, path, value, where, base_folder)
+                    _apply(run, path, value, where, loaded, field)
                     run_parameters[path] = value
             own = np.random.Generator(
                 np.random.PCG64(np.random.SeedSequence([c.seed, draw, point]))

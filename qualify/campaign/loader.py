@@ -44,6 +44,11 @@ class LoadedCampaign:
     sha256: str
     rig: Rig
     document: Any  # the YAML tree, for locating later errors
+    confined_to: Path | None = None  # with --confine: every file read lies under this folder
+
+    def check_confined(self, file: Path, field: str) -> None:
+        """Refuse a file outside the campaign's folder tree when the campaign is confined."""
+        check_inside(file, self.confined_to, self.path, self.document, field)
 
     def locate(self, dotted: str) -> str:
         """``file:line`` of a dotted path in the campaign (as close as it exists)."""
@@ -327,8 +332,21 @@ def _describe_rig(err: dict[str, Any], loc: tuple[Any, ...]) -> str:
     return _with_input(err["msg"].removeprefix("Value error, "), err)
 
 
-def load_campaign(path: Path) -> LoadedCampaign:
-    """Read and validate a campaign file; raises :class:`CampaignError` with file:line messages."""
+def check_inside(file: Path, root: Path | None, path: Path, document: Any, field: str) -> None:
+    """With ``root`` (``--confine``), refuse ``file`` unless it resolves (symbolic links
+    followed) inside ``root``; ``field`` is where the campaign names it."""
+    if root is not None and not Path(file).resolve().is_relative_to(root):
+        raise CampaignError(
+            f"{path}:{_line_of(document, _split_path(field))}: {field}: {file} is outside "
+            f"the campaign's folder {root} (--confine keeps every read inside it)"
+        )
+
+
+def load_campaign(path: Path, confine: bool = False) -> LoadedCampaign:
+    """Read and validate a campaign file; raises :class:`CampaignError` with file:line messages.
+
+    ``confine`` refuses any file (rig, profile, table, also those named in the matrix)
+    outside the campaign file's folder tree."""
     path = Path(path)
     document = _read_yaml(path)
     if not isinstance(document, CommentedMap):
@@ -338,8 +356,12 @@ def load_campaign(path: Path) -> LoadedCampaign:
     except ValidationError as exc:
         raise CampaignError(_validation_message(exc, path, document)) from None
     campaign = _resolve_paths(campaign, path.resolve().parent)
+    root = path.resolve().parent if confine else None
+    if campaign.rig.from_file is not None:
+        check_inside(campaign.rig.from_file, root, path, document, "rig.from")
     for name, profile in campaign.profiles.items():
         if isinstance(profile, RecordedProfile):
+            check_inside(profile.file, root, path, document, f"profiles.{name}.file")
             try:
                 profile.load()
             except QualifyError as exc:
@@ -348,6 +370,8 @@ def load_campaign(path: Path) -> LoadedCampaign:
     for name, load in campaign.loads.items():
         coefficients = getattr(load, "coefficients", None)
         if isinstance(coefficients, HingeTable):
+            field = f"loads.{name}.coefficients.file"
+            check_inside(coefficients.file, root, path, document, field)
             try:
                 coefficients.splines()
             except QualifyError as exc:
@@ -357,5 +381,10 @@ def load_campaign(path: Path) -> LoadedCampaign:
                 ) from None
     rig = _rig_of(campaign, path, document)
     return LoadedCampaign(
-        campaign=campaign, path=path, sha256=sha256_of(path), rig=rig, document=document
+        campaign=campaign,
+        path=path,
+        sha256=sha256_of(path),
+        rig=rig,
+        document=document,
+        confined_to=root,
     )
