@@ -200,7 +200,7 @@ def _judge(args: argparse.Namespace) -> int:
 
 
 def _view(args: argparse.Namespace) -> int:
-    from qualify.sinks.recording import RECORDING_FILE, layout_file
+    from qualify.sinks.layout import RECORDING_FILE, layout_file
 
     folder = args.folder
     if args.run:

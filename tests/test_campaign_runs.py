@@ -206,7 +206,7 @@ def test_rig_characterisation_campaign_matches_the_analytic_transfer_function(
 def test_a_failed_campaign_recording_leaves_the_results(
     tmp_path: Path, capsys, monkeypatch
 ) -> None:
-    from qualify.sinks.recording import CampaignRecording
+    from qualify.sinks.campaign_recording import CampaignRecording
 
     def fail(self: CampaignRecording) -> dict:
         raise RuntimeError("rerun rrd filter failed: disk full")

@@ -17,14 +17,14 @@ import pytest
 from rerun.chunk import RrdReader
 
 from qualify.cli import main
-from qualify.sinks import recording
+from qualify.sinks import campaign_recording
+from qualify.sinks.campaign_recording import CampaignRecording
+from qualify.sinks.decimation import mark_extremes
 from qualify.sinks.parquet import read_run_signals
 from qualify.sinks.recording import (
-    CampaignRecording,
     RecordingOptions,
     entity_rows,
     logged_groups,
-    mark_extremes,
     write_run_recording,
 )
 
@@ -332,9 +332,9 @@ def test_the_campaign_file_is_whole_when_merged_files_are_let_go_from_the_cache(
 ) -> None:
     """Drop-behind (pages released as runs are merged and the file is written) loses nothing,
     whether the runs' files reach the filter by sendfile (Linux) or read and write."""
-    monkeypatch.setattr(recording, "ZERO_COPY", zero_copy)
-    monkeypatch.setattr(recording, "DROP_BEHIND", 2)
-    monkeypatch.setattr(recording, "RELEASE_BYTES", 1 << 16)  # many releases in a small file
+    monkeypatch.setattr(campaign_recording, "ZERO_COPY", zero_copy)
+    monkeypatch.setattr(campaign_recording, "DROP_BEHIND", 2)
+    monkeypatch.setattr(campaign_recording, "RELEASE_BYTES", 1 << 16)  # many releases in a small file
     run = json.loads((campaign_folder / "results.json").read_text())["runs"][0]
     run_dir = campaign_folder / "runs" / run["id"]
     signals = pd.read_parquet(run_dir / "signals.parquet")

@@ -33,15 +33,14 @@ from qualify.rig import Rig
 from qualify.run.lock import folder_lock
 from qualify.run.worker import RESULT_FILE, RUN_FILES, execute_run
 from qualify.sim import Scenario, simulate
+from qualify.sinks.campaign_recording import CampaignRecording
 from qualify.sinks.files import matches_entry, read_json
 from qualify.sinks.junit import write_junit
+from qualify.sinks.layout import RECORDING_FILE, layout_file
 from qualify.sinks.parquet import SIGNALS_FILE, is_current
 from qualify.sinks.recording import (
-    RECORDING_FILE,
-    CampaignRecording,
     RecordingOptions,
     application_id,
-    layout_file,
     logging_disabled_by_environment,
     release_finished_recordings,
     write_blueprint,

@@ -42,6 +42,7 @@ from qualify.rig.analysis import (
 from qualify.sim import Scenario, SimOptions, simulate
 from qualify.sim.simulate import TorqueReference
 from qualify.sinks.files import file_entry, write_json
+from qualify.sinks.layout import RECORDING_FILE
 from qualify.sinks.parquet import (
     BASELINE_FILE,
     CONTROLLER_FILE,
@@ -50,12 +51,7 @@ from qualify.sinks.parquet import (
     write_parquet,
     write_run_signals,
 )
-from qualify.sinks.recording import (
-    RECORDING_FILE,
-    RecordingOptions,
-    application_id,
-    write_run_recording,
-)
+from qualify.sinks.recording import RecordingOptions, application_id, write_run_recording
 from qualify.sinks.report import CHART_COLUMNS, render_run_page
 
 RESULT_FILE = "result.json"

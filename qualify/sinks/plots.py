@@ -13,7 +13,7 @@ from html import escape
 
 import numpy as np
 
-from qualify.sinks.recording import minmax_indices
+from qualify.sinks.decimation import minmax_indices
 
 PALETTE = ("#1f5fa8", "#d1495b", "#2e8b57", "#edae49", "#6a4c93", "#00798c")
 WIDTH, HEIGHT = 760, 230

@@ -31,8 +31,8 @@ from qualify.processes import worker_pool
 from qualify.rig.params import Rig, idealisations
 from qualify.shipped import TEMPLATES
 from qualify.sinks.files import atomic_write, matches_entry, read_json, sha256_of
+from qualify.sinks.layout import RECORDING_FILE, layout_file
 from qualify.sinks.plots import Band, Chart, Series, histogram, render
-from qualify.sinks.recording import RECORDING_FILE, layout_file
 from qualify.sinks.results import read_results
 from qualify.units import DEG_PER_RAD
 
