@@ -154,6 +154,8 @@ def test_judge_under_edited_criteria_leaves_every_artefact_agreeing(small_run, c
     page = (folder / "index.html").read_text()
     assert "FAIL: criteria not met" in page and "&lt;= 1e-05 Nm" in page
     assert 'id="judgements"' in page and "PASS &rarr; FAIL" in page
+    for python in ("None", "True", "False"):  # the configuration reads as text, not Python
+        assert f"<td>{python}</td>" not in page
     provenance = document["provenance"]
     sha = hashlib.sha256(strict.read_bytes()).hexdigest()
     assert provenance["simulated_under"] == simulated["provenance"]["simulated_under"]

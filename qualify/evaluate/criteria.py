@@ -376,7 +376,8 @@ def window(signals: pd.DataFrame, start_s: float, end_s: float | None) -> pd.Dat
     last = t.size if end_s is None else int(np.searchsorted(t, end_s - 1e-12, side="left"))
     selected = signals.iloc[first:last]
     if len(selected) < 2:
-        raise EvaluationError(f"the window [{start_s}, {end_s}) s holds fewer than 2 samples")
+        end = "the end" if end_s is None else f"{end_s:g} s"
+        raise EvaluationError(f"the window from {start_s:g} s to {end} holds fewer than 2 samples")
     return selected
 
 

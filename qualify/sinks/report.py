@@ -75,7 +75,20 @@ def _flatten(tree: Any, prefix: str = "") -> list[tuple[str, str]]:
         return rows
     if isinstance(tree, list) and tree and isinstance(tree[0], dict):
         return [row for i, item in enumerate(tree) for row in _flatten(item, f"{prefix}[{i}]")]
-    return [(prefix, str(tree))]
+    return [(prefix, _value_text(tree))]
+
+
+def _value_text(value: Any) -> str:
+    """A configuration value as a reviewer reads it: no Python spellings (None, True)."""
+    if value is None:
+        return "none"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, float):
+        return f"{value:g}"
+    if isinstance(value, list):
+        return ", ".join(_value_text(item) for item in value) or "none"
+    return str(value)
 
 
 def _limit_text(metric: str, limit: float, unit: str) -> str:
