@@ -24,7 +24,7 @@ from pydantic import Field, model_validator
 from qualify.control.interface import M_OMEGA_A, M_OMEGA_M, M_THETA_A, M_TORQUE, M_TORQUE_REF
 from qualify.fields import Finite, StrictModel
 from qualify.jit import jit
-from qualify.rig.loading_motor import clamp
+from qualify.numerics import clamp
 
 # input codes >= 0 are measurement indices; these two are computed by the controller
 INPUT_TORQUE_ERROR = -1

@@ -36,7 +36,7 @@ from qualify.control.interface import (
 from qualify.control.nominal import NominalRig
 from qualify.fields import NonNegative, Positive
 from qualify.jit import jit
-from qualify.rig.loading_motor import clamp
+from qualify.numerics import anti_windup
 
 PID_FF_KIND = 3
 
@@ -124,8 +124,8 @@ def pid_feedforward_step(
     raw = (
         feedforward + params[_P_KP] * e + state[_S_INTEGRAL] + params[_P_KD] * state[_S_DERIVATIVE]
     )
-    u = clamp(raw, params[_P_U_MAX])
-    if u == raw or raw * e < 0.0:
+    u, integrating = anti_windup(raw, e, params[_P_U_MAX])
+    if integrating:
         state[_S_INTEGRAL] += params[_P_KI_DT] * e
     diagnostics[0] = feedforward
     diagnostics[1] = e

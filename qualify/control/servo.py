@@ -19,7 +19,7 @@ from typing import NamedTuple
 import numpy as np
 
 from qualify.jit import jit
-from qualify.rig.loading_motor import clamp
+from qualify.numerics import pi_step
 from qualify.rig.params import ActuatorUnderTest
 
 N_SERVO_STATES = 3  # integrals of the position, velocity and current loops
@@ -61,10 +61,7 @@ def servo_constants(actuator: ActuatorUnderTest) -> ServoConstants:
 def _pi_stage(
     error: float, state: np.ndarray, index: int, kp: float, ki: float, T_s: float, limit: float
 ) -> float:
-    raw = kp * error + state[index]
-    out = clamp(raw, limit)
-    if out == raw or raw * error < 0.0:
-        state[index] += ki * T_s * error
+    out, state[index] = pi_step(error, state[index], kp, ki, T_s, limit)
     return out
 
 

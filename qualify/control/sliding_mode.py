@@ -52,7 +52,7 @@ from qualify.control.interface import (
 from qualify.control.nominal import NominalRig
 from qualify.fields import NonNegative, Positive
 from qualify.jit import jit
-from qualify.rig.loading_motor import clamp
+from qualify.numerics import clamp
 
 AFSMC_KIND = 1
 SMC_KIND = 2

@@ -17,16 +17,7 @@ current may overshoot by its L/R transient); then the supply clamps.
 from __future__ import annotations
 
 from qualify.jit import jit
-
-
-@jit
-def clamp(x: float, limit: float) -> float:
-    """x limited to [-limit, limit]."""
-    if x > limit:
-        return limit
-    if x < -limit:
-        return -limit
-    return x
+from qualify.numerics import anti_windup, clamp
 
 
 @jit
@@ -66,11 +57,8 @@ def drive_command(
 @jit
 def pi_with_clamp(error: float, integral: float, kp: float, ki: float, limit: float):
     """Output of an analog PI clamped to +-limit, and d(integral)/dt (0 while winding up)."""
-    raw = kp * error + ki * integral
-    out = clamp(raw, limit)
-    if out != raw and raw * error > 0.0:
-        return out, 0.0
-    return out, error
+    out, integrating = anti_windup(kp * error + ki * integral, error, limit)
+    return out, error if integrating else 0.0
 
 
 @jit
