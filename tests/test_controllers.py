@@ -26,7 +26,7 @@ def _basis(system: FuzzySystem, omega: float, torque: float) -> np.ndarray:
     measurement = np.zeros(N_MEASUREMENTS)
     measurement[M_OMEGA_M], measurement[M_TORQUE] = omega, torque
     scratch = np.zeros(system.rules + MAX_INPUTS * MAX_SETS)
-    fuzzy_basis(system.layout(), 0, measurement, 0.0, 0.0, scratch, system.rules, 0)
+    fuzzy_basis(system.layout(), measurement, 0.0, 0.0, scratch, system.rules, 0)
     return scratch[: system.rules]
 
 

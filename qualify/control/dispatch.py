@@ -1,32 +1,104 @@
-"""The compiled switch from a controller's ``kind`` to its step function.
+"""The torque controllers' kinds, and the compiled switch over the built-in ones.
 
-Registering a new torque controller is one branch here; the time loop in
-:mod:`qualify.sim.kernel` calls only :func:`torque_controller_step`.
+The table :data:`BUILT_IN` registers every built-in controller kind in
+:data:`~qualify.control.interface.CONTROLLERS` (kind number, class, compiled
+step, slot). The time loop (:mod:`qualify.sim.kernel`) receives a
+:class:`ControllerBundle`: the kind number and one record per slot (the unused
+ones zero), and :func:`builtin_controller_step` switches on the number, so
+one compiled kernel serves every built-in controller.
+
+Making a kind built-in is this file only: its row in :data:`BUILT_IN`, its
+slot in :class:`ControllerBundle` (if its record is new) and its branch in
+:func:`builtin_controller_step`. The registry checks at import that numbers
+and names are unique, that every record is a NamedTuple of plain fields and
+that bundle and table agree; a test (``tests/test_extending.py``) checks that
+every kind has its branch. A plug-in kind (:func:`register_controller`) needs
+no edit here: the kernel is compiled for its record on its own.
 """
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
-from qualify.control.open_loop import OPEN_LOOP_KIND, open_loop_step
-from qualify.control.pid import PID_FF_KIND, pid_feedforward_step
-from qualify.control.sliding_mode import AFSMC_KIND, SMC_KIND, sliding_mode_step
+from qualify.control.interface import CONTROLLERS, TorqueController
+from qualify.control.open_loop import OPEN_LOOP_KIND, OpenLoop, OpenLoopRecord, open_loop_step
+from qualify.control.pid import PID_FF_KIND, PidFeedforward, PidRecord, pid_feedforward_step
+from qualify.control.sliding_mode import (
+    AFSMC_KIND,
+    SMC_KIND,
+    AdaptiveFuzzySlidingMode,
+    SlidingMode,
+    SlidingModeRecord,
+    sliding_mode_step,
+)
 from qualify.jit import jit
+from qualify.kinds import Kind, KindError
+
+
+class ControllerBundle(NamedTuple):
+    """What the kernel's built-in dispatch reads: the kind, and one record per slot."""
+
+    kind: int
+    open_loop: OpenLoopRecord
+    sliding_mode: SlidingModeRecord
+    pid_ff: PidRecord
+
+
+# kind number, class, compiled step, slot in ControllerBundle
+BUILT_IN = (
+    (OPEN_LOOP_KIND, OpenLoop, open_loop_step, "open_loop"),
+    (AFSMC_KIND, AdaptiveFuzzySlidingMode, sliding_mode_step, "sliding_mode"),
+    (SMC_KIND, SlidingMode, sliding_mode_step, "sliding_mode"),
+    (PID_FF_KIND, PidFeedforward, pid_feedforward_step, "pid_ff"),
+)
+
+
+def register_controller(cls: type[TorqueController], step, slot: str | None = None) -> Kind:
+    """Register a controller class with its compiled step; ``slot`` None makes it a plug-in.
+
+    Raises :class:`qualify.kinds.KindError` if its number or YAML ``type`` is
+    taken, its record is not a plain NamedTuple, or ``kind`` differs from the
+    class's.
+    """
+    number = cls.__dict__.get("kind")
+    name = cls.model_fields["type"].default if "type" in cls.model_fields else cls.__name__
+    owner = f"{cls.__module__}.{cls.__qualname__}"
+    if number is None:
+        raise KindError(f"controller {owner}: define the class variable 'kind' (its number)")
+    return CONTROLLERS.register(number, name, cls.record, step, slot, owner)
+
+
+for _number, _cls, _step, _slot in BUILT_IN:
+    if _cls.__dict__.get("kind") != _number:
+        raise AssertionError(f"{_cls.__name__}.kind is not {_number} (qualify/control/dispatch.py)")
+    register_controller(_cls, _step, _slot)
+CONTROLLERS.seal(ControllerBundle)
+
+
+def controller_argument(controller: TorqueController, control_period_s: float):
+    """What the kernel receives for ``controller``: the bundle, or a plug-in's record."""
+    return CONTROLLERS.compiled_argument(controller.kind, controller.parameters(control_period_s))
 
 
 @jit
-def torque_controller_step(
-    kind: int,
-    params: np.ndarray,
+def builtin_controller_step(
+    c: ControllerBundle,
     state: np.ndarray,
     measurement: np.ndarray,
     diagnostics: np.ndarray,
 ) -> float:
-    """Run one sample of the controller of the given kind; returns u [V] (NaN if unknown)."""
+    """Run one sample of the built-in controller of kind ``c.kind``; returns u [V] (NaN if
+    the kind has no branch)."""
+    kind = c.kind
     if kind in (AFSMC_KIND, SMC_KIND):
-        return sliding_mode_step(params, state, measurement, diagnostics)
+        return sliding_mode_step(c.sliding_mode, state, measurement, diagnostics)
     if kind == PID_FF_KIND:
-        return pid_feedforward_step(params, state, measurement, diagnostics)
+        return pid_feedforward_step(c.pid_ff, state, measurement, diagnostics)
     if kind == OPEN_LOOP_KIND:
-        return open_loop_step(params, state, measurement, diagnostics)
+        return open_loop_step(c.open_loop, state, measurement, diagnostics)
     return np.nan
+
+
+torque_controller_step = builtin_controller_step

@@ -16,7 +16,7 @@ normalised memberships of each input. The weights theta are what adapts.
 from __future__ import annotations
 
 import math
-from typing import Annotated, Literal
+from typing import Annotated, Literal, NamedTuple
 
 import numpy as np
 from pydantic import Field, model_validator
@@ -24,6 +24,7 @@ from pydantic import Field, model_validator
 from qualify.control.interface import M_OMEGA_A, M_OMEGA_M, M_THETA_A, M_TORQUE, M_TORQUE_REF
 from qualify.fields import Finite, StrictModel
 from qualify.jit import jit
+from qualify.kinds import make_record, zero_record
 from qualify.numerics import clamp
 
 # input codes >= 0 are measurement indices; these two are computed by the controller
@@ -40,8 +41,26 @@ INPUT_CODES = {
 }
 MAX_INPUTS = 3
 MAX_SETS = 15
-# code, first centre, spacing, number of sets, 1 / spacing, 1 / width, spacing / width, decay
-FIELDS_PER_INPUT = 8
+
+
+class FuzzyInputRecord(NamedTuple):
+    """One input's Gaussian partition as the compiled basis reads it."""
+
+    code: int  # measurement index, or INPUT_TORQUE_ERROR / INPUT_SLIDING
+    c0: float  # first centre
+    spacing: float  # between centres
+    sets: int
+    inverse_spacing: float
+    inverse_sigma: float  # 1 / width
+    ratio: float  # r = spacing / width
+    decay: float  # exp(-r^2)
+
+
+class FuzzyLayout(NamedTuple):
+    """The fuzzy system's inputs (unused ones zero)."""
+
+    n_inputs: int
+    inputs: tuple[FuzzyInputRecord, FuzzyInputRecord, FuzzyInputRecord]
 
 
 class FuzzyInput(StrictModel):
@@ -83,26 +102,28 @@ class FuzzySystem(StrictModel):
         """Number of rules (and adaptive weights): the product of the set counts."""
         return math.prod(i.sets for i in self.inputs)
 
-    def layout(self) -> np.ndarray:
-        """Flat description the compiled code reads: n, then per input (code, c0,
-        spacing, sets, 1 / spacing, 1 / sigma, r = spacing / sigma, exp(-r^2))."""
-        out = [float(len(self.inputs))]
+    def layout(self) -> FuzzyLayout:
+        """The record the compiled basis reads (:func:`fuzzy_basis`)."""
+        records = []
         for i in self.inputs:
             spacing = (i.maximum - i.minimum) / (i.sets - 1)
             sigma = i.width_factor * spacing
             r = spacing / sigma
-            code = float(INPUT_CODES[i.signal])
-            out += [
-                code,
-                i.minimum,
-                spacing,
-                float(i.sets),
-                1 / spacing,
-                1 / sigma,
-                r,
-                math.exp(-r * r),
-            ]
-        return np.array(out)
+            records.append(
+                make_record(
+                    FuzzyInputRecord,
+                    code=INPUT_CODES[i.signal],
+                    c0=i.minimum,
+                    spacing=spacing,
+                    sets=i.sets,
+                    inverse_spacing=1 / spacing,
+                    inverse_sigma=1 / sigma,
+                    ratio=r,
+                    decay=math.exp(-r * r),
+                )
+            )
+        records += [zero_record(FuzzyInputRecord)] * (MAX_INPUTS - len(records))
+        return make_record(FuzzyLayout, n_inputs=len(self.inputs), inputs=records)
 
 
 @jit
@@ -155,8 +176,7 @@ def _memberships(
 
 @jit
 def fuzzy_basis(
-    layout: np.ndarray,
-    layout_at: int,
+    layout: FuzzyLayout,
     measurement: np.ndarray,
     torque_error: float,
     sliding: float,
@@ -166,36 +186,41 @@ def fuzzy_basis(
 ) -> None:
     """Write the normalised basis (one entry per rule) into scratch[xi_at:].
 
-    ``layout[layout_at:]`` describes the inputs (:meth:`FuzzySystem.layout`);
+    ``layout`` describes the inputs (:meth:`FuzzySystem.layout`);
     ``scratch[memberships_at:]`` holds MAX_INPUTS x MAX_SETS memberships.
     """
-    n_inputs = int(layout[layout_at])
+    n_inputs = layout.n_inputs
+    inputs = layout.inputs
     normalisation = 1.0
     for i in range(MAX_INPUTS):
         at = memberships_at + i * MAX_SETS
         if i >= n_inputs:
             scratch[at] = 1.0  # an absent input: one set, full membership
             continue
-        base = layout_at + 1 + FIELDS_PER_INPUT * i
-        code = int(layout[base])
+        term = inputs[i]
+        code = term.code
         if code == INPUT_TORQUE_ERROR:
             x = torque_error
         elif code == INPUT_SLIDING:
             x = sliding
         else:
             x = measurement[code]
-        sets = int(layout[base + 3])
-        c0, spacing = layout[base + 1], layout[base + 2]
-        inverse_spacing, inverse_sigma = layout[base + 4], layout[base + 5]
-        ratio, decay = layout[base + 6], layout[base + 7]
         normalisation *= _memberships(
-            x, c0, spacing, sets, inverse_spacing, inverse_sigma, ratio, decay, scratch, at
+            x,
+            term.c0,
+            term.spacing,
+            term.sets,
+            term.inverse_spacing,
+            term.inverse_sigma,
+            term.ratio,
+            term.decay,
+            scratch,
+            at,
         )
     # rules are ordered with the first input varying fastest
-    sets_at = layout_at + 1 + 3
-    n1 = int(layout[sets_at])
-    n2 = int(layout[sets_at + FIELDS_PER_INPUT]) if n_inputs > 1 else 1
-    n3 = int(layout[sets_at + 2 * FIELDS_PER_INPUT]) if n_inputs > 2 else 1
+    n1 = inputs[0].sets
+    n2 = inputs[1].sets if n_inputs > 1 else 1
+    n3 = inputs[2].sets if n_inputs > 2 else 1
     first, second, third = memberships_at, memberships_at + MAX_SETS, memberships_at + 2 * MAX_SETS
     r = xi_at
     for j3 in range(n3):

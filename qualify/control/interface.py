@@ -6,19 +6,24 @@ it sees only what a real controller sees, the measurement vector below,
 written by the rig's measurement chain (``qualify.rig.sensors``: sampled,
 filtered, quantised, estimated), never the plant's state.
 
-To add a controller: subclass :class:`TorqueController` with its validated
-gains, give it a ``kind`` number, write a compiled step function
-``step(params, state, measurement, diagnostics) -> u`` and register it in
-:mod:`qualify.control.dispatch`. The plant and the time loop stay untouched.
+To add a controller (``docs/extending.md``): subclass :class:`TorqueController`
+with its validated gains, a ``kind`` number and a parameter ``record`` (a
+NamedTuple, :mod:`qualify.kinds`), write a compiled step function
+``step(record, state, measurement, diagnostics) -> u`` and register the kind
+in :data:`CONTROLLERS`: built in, in the table of :mod:`qualify.control.dispatch`
+(one slot of the compiled bundle), or as a plug-in with
+:func:`qualify.control.dispatch.register_controller`. The plant and the time
+loop stay untouched.
 """
 
 from __future__ import annotations
 
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 
 from qualify.fields import StrictModel
+from qualify.kinds import Family
 
 # --- the measurement vector (written by the measure stage, qualify.sim.measure) ----
 M_TIME = 0  # sample time [s]
@@ -36,19 +41,24 @@ M_I_A = 11  # actuator motor current reading [A] (read by the actuator's servo)
 N_MEASUREMENTS = 12
 
 
+CONTROLLERS = Family("controller", edit_here="qualify/control/dispatch.py")
+
+
 class TorqueController(StrictModel):
     """Base of the loading motor's torque controllers (validated gains, SI units).
 
-    Subclasses define ``kind`` (the number the compiled dispatcher switches on),
-    ``diagnostics`` (names with units of the internals recorded every sample),
-    :meth:`parameters` and :meth:`initial_state`.
+    Subclasses define ``kind`` (its number in :data:`CONTROLLERS`), ``record``
+    (the NamedTuple its step function reads), ``diagnostics`` (names with
+    units of the internals recorded every sample), :meth:`parameters` and
+    :meth:`initial_state`.
     """
 
     kind: ClassVar[int]
+    record: ClassVar[type]
     diagnostics: ClassVar[tuple[str, ...]] = ()
 
-    def parameters(self, control_period_s: float) -> np.ndarray:
-        """The flat float64 parameter vector its step function reads."""
+    def parameters(self, control_period_s: float) -> Any:
+        """The parameter record its step function reads (``qualify.kinds.make_record``)."""
         raise NotImplementedError
 
     def initial_state(self) -> np.ndarray:

@@ -7,7 +7,7 @@ an uncompensated loading motor with amplitude 0).
 from __future__ import annotations
 
 import math
-from typing import ClassVar, Literal
+from typing import ClassVar, Literal, NamedTuple
 
 import numpy as np
 from pydantic import Field
@@ -15,9 +15,18 @@ from pydantic import Field
 from qualify.control.interface import M_TIME, TorqueController
 from qualify.fields import Finite, NonNegative
 from qualify.jit import jit
+from qualify.kinds import make_record
 
 OPEN_LOOP_KIND = 0
-_P_AMPLITUDE, _P_OMEGA, _P_PHASE, _P_OFFSET = range(4)
+
+
+class OpenLoopRecord(NamedTuple):
+    """What the compiled open loop reads."""
+
+    amplitude: float  # [V]
+    omega: float  # [rad/s]
+    phase: float  # [rad]
+    offset: float  # [V]
 
 
 class OpenLoop(TorqueController):
@@ -30,19 +39,18 @@ class OpenLoop(TorqueController):
     offset_V: Finite = Field(0.0, description="Constant part [V].")
 
     kind: ClassVar[int] = OPEN_LOOP_KIND
+    record: ClassVar[type] = OpenLoopRecord
 
-    def parameters(self, control_period_s: float) -> np.ndarray:
-        """[amplitude, angular frequency, phase, offset]."""
+    def parameters(self, control_period_s: float) -> OpenLoopRecord:
+        """Amplitude, angular frequency, phase, offset."""
         omega = 2.0 * math.pi * self.frequency_Hz
-        return np.array([self.amplitude_V, omega, self.phase_rad, self.offset_V])
+        return make_record(OpenLoopRecord, self.amplitude_V, omega, self.phase_rad, self.offset_V)
 
 
 @jit
 def open_loop_step(
-    params: np.ndarray, state: np.ndarray, measurement: np.ndarray, diagnostics: np.ndarray
+    p: OpenLoopRecord, state: np.ndarray, measurement: np.ndarray, diagnostics: np.ndarray
 ) -> float:
     """u [V] at the sample time in ``measurement``."""
     t = measurement[M_TIME]
-    return params[_P_OFFSET] + params[_P_AMPLITUDE] * math.sin(
-        params[_P_OMEGA] * t + params[_P_PHASE]
-    )
+    return p.offset + p.amplitude * math.sin(p.omega * t + p.phase)

@@ -19,7 +19,7 @@ integrator stops while the output is clamped (anti-windup).
 
 from __future__ import annotations
 
-from typing import ClassVar, Literal
+from typing import ClassVar, Literal, NamedTuple
 
 import numpy as np
 from pydantic import Field
@@ -27,6 +27,7 @@ from pydantic import Field
 from qualify.control.interface import (
     M_ACCEL_A,
     M_OMEGA_A,
+    M_TIME,
     M_TORQUE,
     M_TORQUE_REF,
     M_TORQUE_REF_ACCEL,
@@ -36,24 +37,27 @@ from qualify.control.interface import (
 from qualify.control.nominal import NominalRig
 from qualify.fields import NonNegative, Positive
 from qualify.jit import jit
+from qualify.kinds import make_record
 from qualify.numerics import anti_windup
 
 PID_FF_KIND = 3
+_S_INTEGRAL, _S_ERROR_PREV, _S_DERIVATIVE = range(3)  # the state vector
 
-(
-    _P_KP,
-    _P_KI_DT,
-    _P_KD,
-    _P_FILTER,
-    _P_DT,
-    _P_STATIC,
-    _P_ACCEL,
-    _P_VELOCITY,
-    _P_REF_RATE,
-    _P_REF_ACCEL,
-    _P_U_MAX,
-) = range(11)
-_S_INTEGRAL, _S_ERROR_PREV, _S_DERIVATIVE = range(3)
+
+class PidRecord(NamedTuple):
+    """What the compiled PID + feedforward reads (gains per sample, feedforward coefficients)."""
+
+    kp: float  # [V/Nm]
+    ki_dt: float  # Ki T [V/Nm]
+    kd: float  # [V s/Nm]
+    filter_gain: float  # T / (tau_d + T) of the derivative filter
+    dt: float  # control period [s]
+    static: float  # R / (k_t k_u) on T_r, or 0
+    accel: float  # on alpha_a, or 0
+    velocity: float  # on omega_a, or 0
+    ref_rate: float  # on dT_r/dt, or 0
+    ref_accel: float  # on d2T_r/dt2, or 0
+    u_max: float  # [V]
 
 
 class PidFeedforward(TorqueController):
@@ -72,32 +76,32 @@ class PidFeedforward(TorqueController):
     output_limit_V: Positive = Field(30.0, description="Clamp on u [V].")
 
     kind: ClassVar[int] = PID_FF_KIND
+    record: ClassVar[type] = PidRecord
     diagnostics: ClassVar[tuple[str, ...]] = ("feedforward_V", "torque_error_Nm")
 
-    def parameters(self, control_period_s: float) -> np.ndarray:
-        """Flat parameter vector: gains and the nominal-model feedforward coefficients."""
+    def parameters(self, control_period_s: float) -> PidRecord:
+        """Gains and the nominal-model feedforward coefficients."""
         n = self.nominal
         k_t, k_u, R = n.torque_constant_Nm_per_A, n.amplifier_gain_V_per_V, n.resistance_ohm
         J, B, K_s = n.inertia_kg_m2, n.viscous_damping_Nm_s_per_rad, n.stiffness_Nm_per_rad
         inverse_gain = R / (k_t * k_u)
         velocity = inverse_gain * B + n.back_emf_constant_V_s_per_rad / k_u
         dynamics = float(self.reference_dynamics)
-        return np.array(
-            [
-                self.kp_V_per_Nm,
-                self.ki_V_per_Nm_s * control_period_s,
-                self.kd_V_s_per_Nm,
-                control_period_s / (self.derivative_filter_s + control_period_s),
-                control_period_s,
-                inverse_gain * float(self.reference_feedforward),
-                inverse_gain * J * float(self.acceleration_feedforward),
-                velocity * float(self.velocity_feedforward),
-                dynamics
-                * inverse_gain
-                * (B / K_s + k_t * n.back_emf_constant_V_s_per_rad / (R * K_s)),
-                dynamics * inverse_gain * J / K_s,
-                self.output_limit_V,
-            ]
+        return make_record(
+            PidRecord,
+            kp=self.kp_V_per_Nm,
+            ki_dt=self.ki_V_per_Nm_s * control_period_s,
+            kd=self.kd_V_s_per_Nm,
+            filter_gain=control_period_s / (self.derivative_filter_s + control_period_s),
+            dt=control_period_s,
+            static=inverse_gain * float(self.reference_feedforward),
+            accel=inverse_gain * J * float(self.acceleration_feedforward),
+            velocity=velocity * float(self.velocity_feedforward),
+            ref_rate=dynamics
+            * inverse_gain
+            * (B / K_s + k_t * n.back_emf_constant_V_s_per_rad / (R * K_s)),
+            ref_accel=dynamics * inverse_gain * J / K_s,
+            u_max=self.output_limit_V,
         )
 
     def initial_state(self) -> np.ndarray:
@@ -107,26 +111,24 @@ class PidFeedforward(TorqueController):
 
 @jit
 def pid_feedforward_step(
-    params: np.ndarray, state: np.ndarray, measurement: np.ndarray, diagnostics: np.ndarray
+    p: PidRecord, state: np.ndarray, measurement: np.ndarray, diagnostics: np.ndarray
 ) -> float:
     """One sample of PID + feedforward; returns u [V]."""
     e = measurement[M_TORQUE_REF] - measurement[M_TORQUE]
-    raw_derivative = (e - state[_S_ERROR_PREV]) / params[_P_DT] if measurement[0] > 0.0 else 0.0
-    state[_S_DERIVATIVE] += params[_P_FILTER] * (raw_derivative - state[_S_DERIVATIVE])
+    raw_derivative = (e - state[_S_ERROR_PREV]) / p.dt if measurement[M_TIME] > 0.0 else 0.0
+    state[_S_DERIVATIVE] += p.filter_gain * (raw_derivative - state[_S_DERIVATIVE])
     state[_S_ERROR_PREV] = e
     feedforward = (
-        params[_P_STATIC] * measurement[M_TORQUE_REF]
-        + params[_P_ACCEL] * measurement[M_ACCEL_A]
-        + params[_P_VELOCITY] * measurement[M_OMEGA_A]
-        + params[_P_REF_RATE] * measurement[M_TORQUE_REF_RATE]
-        + params[_P_REF_ACCEL] * measurement[M_TORQUE_REF_ACCEL]
+        p.static * measurement[M_TORQUE_REF]
+        + p.accel * measurement[M_ACCEL_A]
+        + p.velocity * measurement[M_OMEGA_A]
+        + p.ref_rate * measurement[M_TORQUE_REF_RATE]
+        + p.ref_accel * measurement[M_TORQUE_REF_ACCEL]
     )
-    raw = (
-        feedforward + params[_P_KP] * e + state[_S_INTEGRAL] + params[_P_KD] * state[_S_DERIVATIVE]
-    )
-    u, integrating = anti_windup(raw, e, params[_P_U_MAX])
+    raw = feedforward + p.kp * e + state[_S_INTEGRAL] + p.kd * state[_S_DERIVATIVE]
+    u, integrating = anti_windup(raw, e, p.u_max)
     if integrating:
-        state[_S_INTEGRAL] += params[_P_KI_DT] * e
+        state[_S_INTEGRAL] += p.ki_dt * e
     diagnostics[0] = feedforward
     diagnostics[1] = e
     return u

@@ -26,7 +26,7 @@ encoders' speeds. The full derivation is in ``docs/control.md``.
 
 from __future__ import annotations
 
-from typing import ClassVar, Literal
+from typing import ClassVar, Literal, NamedTuple
 
 import numpy as np
 from pydantic import Field, model_validator
@@ -34,6 +34,7 @@ from pydantic import Field, model_validator
 from qualify.control.fuzzy import (
     MAX_INPUTS,
     MAX_SETS,
+    FuzzyLayout,
     FuzzySystem,
     adapt_weights,
     fuzzy_basis,
@@ -52,32 +53,37 @@ from qualify.control.interface import (
 from qualify.control.nominal import NominalRig
 from qualify.fields import NonNegative, Positive
 from qualify.jit import jit
+from qualify.kinds import make_record, zero_record
 from qualify.numerics import clamp
 
 AFSMC_KIND = 1
 SMC_KIND = 2
-
-(
-    _P_A,
-    _P_B,
-    _P_KS_OVER_J,
-    _P_KS,
-    _P_LAMBDA,
-    _P_KD,
-    _P_W,
-    _P_PHI,
-    _P_GAMMA_DT,
-    _P_LEAK_DT,
-    _P_BOUND,
-    _P_U_MAX,
-    _P_FUZZY,
-    _P_ADAPT,
-    _P_COMPENSATE,
-    _P_RULES,
-    _P_REFERENCE,
-) = range(17)
-_P_LAYOUT = 17
 _SCRATCH = MAX_INPUTS * MAX_SETS
+
+
+class SlidingModeRecord(NamedTuple):
+    """What the compiled (adaptive fuzzy) sliding-mode law reads; SMC and AFSMC share it."""
+
+    a: float  # [1/s]
+    b: float  # [Nm/(V s^2)]
+    ks_over_j: float  # K_s / J [Nm/(rad kg m^2)]
+    ks: float  # K_s [Nm/rad]
+    lam: float  # lambda [1/s]
+    kd: float  # K_d [1/s]
+    w: float  # switching gain [Nm/s^2]
+    phi: float  # boundary layer [Nm/s]
+    gamma_dt: float  # gamma T
+    leak_dt: float  # sigma gamma T
+    bound: float  # |theta_i| bound [Nm/s^2]
+    u_max: float  # [V]
+    fuzzy: bool  # the fuzzy term is on (AFSMC)
+    adapt: bool  # its weights adapt
+    compensate: bool  # the measurable part of f is fed forward
+    rules: int  # number of fuzzy rules (weights)
+    reference: float  # 1: the reference's derivatives are used, 0: not
+    fuzzy_layout: FuzzyLayout
+
+
 DIAGNOSTICS = ("sliding_Nm_s", "fuzzy_estimate_Nm_s2", "measured_term_Nm_s2", "torque_error_Nm")
 
 
@@ -103,25 +109,38 @@ class SlidingMode(TorqueController):
     output_limit_V: Positive = Field(30.0, description="Clamp on u [V] (k_u u = 300 V).")
 
     kind: ClassVar[int] = SMC_KIND
+    record: ClassVar[type] = SlidingModeRecord
     diagnostics: ClassVar[tuple[str, ...]] = DIAGNOSTICS
 
-    def _base_parameters(self) -> list[float]:
+    def _record(self, **fuzzy: object) -> SlidingModeRecord:
         n = self.nominal
-        return [
-            n.a,
-            n.b,
-            n.stiffness_Nm_per_rad / n.inertia_kg_m2,
-            n.stiffness_Nm_per_rad,
-            self.lambda_1_per_s,
-            self.K_d_1_per_s,
-            self.switching_gain_Nm_s2,
-            self.boundary_layer_Nm_s,
-        ]
+        return make_record(
+            SlidingModeRecord,
+            a=n.a,
+            b=n.b,
+            ks_over_j=n.stiffness_Nm_per_rad / n.inertia_kg_m2,
+            ks=n.stiffness_Nm_per_rad,
+            lam=self.lambda_1_per_s,
+            kd=self.K_d_1_per_s,
+            w=self.switching_gain_Nm_s2,
+            phi=self.boundary_layer_Nm_s,
+            u_max=self.output_limit_V,
+            compensate=self.compensate_measured,
+            reference=float(self.reference_feedforward),
+            **fuzzy,
+        )
 
-    def parameters(self, control_period_s: float) -> np.ndarray:
-        """Flat parameter vector of the compiled law (no fuzzy term)."""
-        tail = [0.0, 0.0, 0.0, self.output_limit_V, 0.0, 0.0, float(self.compensate_measured), 0.0]
-        return np.array([*self._base_parameters(), *tail, float(self.reference_feedforward)])
+    def parameters(self, control_period_s: float) -> SlidingModeRecord:
+        """The compiled law's record, without the fuzzy term."""
+        return self._record(
+            gamma_dt=0.0,
+            leak_dt=0.0,
+            bound=0.0,
+            fuzzy=False,
+            adapt=False,
+            rules=0,
+            fuzzy_layout=zero_record(FuzzyLayout),
+        )
 
 
 class AdaptiveFuzzySlidingMode(SlidingMode):
@@ -162,20 +181,17 @@ class AdaptiveFuzzySlidingMode(SlidingMode):
 
     kind: ClassVar[int] = AFSMC_KIND
 
-    def parameters(self, control_period_s: float) -> np.ndarray:
-        """Flat parameter vector of the compiled law, the fuzzy layout appended."""
-        tail = [
-            self.adaptation_gain_1_per_s2 * control_period_s,
-            self.leakage_1_per_s * self.adaptation_gain_1_per_s2 * control_period_s,
-            self.weight_bound_Nm_s2,
-            self.output_limit_V,
-            1.0,
-            float(self.adaptation),
-            float(self.compensate_measured),
-            float(self.fuzzy.rules),
-            float(self.reference_feedforward),
-        ]
-        return np.concatenate([self._base_parameters(), tail, self.fuzzy.layout()])
+    def parameters(self, control_period_s: float) -> SlidingModeRecord:
+        """The compiled law's record, with the fuzzy system's."""
+        return self._record(
+            gamma_dt=self.adaptation_gain_1_per_s2 * control_period_s,
+            leak_dt=self.leakage_1_per_s * self.adaptation_gain_1_per_s2 * control_period_s,
+            bound=self.weight_bound_Nm_s2,
+            fuzzy=True,
+            adapt=self.adaptation,
+            rules=self.fuzzy.rules,
+            fuzzy_layout=self.fuzzy.layout(),
+        )
 
     def initial_state(self) -> np.ndarray:
         """Fuzzy weights (zero unless given), the basis, and scratch memberships."""
@@ -191,47 +207,45 @@ class AdaptiveFuzzySlidingMode(SlidingMode):
 
 @jit
 def sliding_mode_step(
-    params: np.ndarray, state: np.ndarray, measurement: np.ndarray, diagnostics: np.ndarray
+    p: SlidingModeRecord, state: np.ndarray, measurement: np.ndarray, diagnostics: np.ndarray
 ) -> float:
     """One sample of (adaptive fuzzy) sliding-mode control; returns u [V]."""
-    a, b = params[_P_A], params[_P_B]
-    K_s = params[_P_KS]
-    lam = params[_P_LAMBDA]
+    a, b = p.a, p.b
+    K_s = p.ks
+    lam = p.lam
     torque = measurement[M_TORQUE]
     omega_a = measurement[M_OMEGA_A]
     torque_rate = K_s * (measurement[M_OMEGA_M] - omega_a)
-    reference = params[_P_REFERENCE]  # 1: the reference's derivatives are used, 0: not
+    reference = p.reference
     e = torque - measurement[M_TORQUE_REF]
     de = torque_rate - reference * measurement[M_TORQUE_REF_RATE]
     s = de + lam * e
 
     f_measured = 0.0
-    if params[_P_COMPENSATE] > 0.0:
-        f_measured = params[_P_KS_OVER_J] * torque + K_s * (measurement[M_ACCEL_A] + a * omega_a)
+    if p.compensate:
+        f_measured = p.ks_over_j * torque + K_s * (measurement[M_ACCEL_A] + a * omega_a)
     f_fuzzy = 0.0
-    rules = int(params[_P_RULES])
-    if params[_P_FUZZY] > 0.0:
+    rules = p.rules
+    if p.fuzzy:
         # state: weights [0, rules), basis [rules, 2 rules), then the memberships
-        fuzzy_basis(params, _P_LAYOUT, measurement, e, s, state, 2 * rules, rules)
+        fuzzy_basis(p.fuzzy_layout, measurement, e, s, state, 2 * rules, rules)
         weights = state[:rules]
         basis = state[rules : 2 * rules]
         f_fuzzy = fuzzy_estimate(weights, basis)
-        if params[_P_ADAPT] > 0.0:
-            adapt_weights(
-                weights, basis, params[_P_GAMMA_DT] * s, params[_P_LEAK_DT], params[_P_BOUND]
-            )
+        if p.adapt:
+            adapt_weights(weights, basis, p.gamma_dt * s, p.leak_dt, p.bound)
 
-    sat = clamp(s / params[_P_PHI], 1.0)
+    sat = clamp(s / p.phi, 1.0)
     u = (
         a * torque_rate
         + f_measured
         + f_fuzzy
         + reference * measurement[M_TORQUE_REF_ACCEL]
         - lam * de
-        - params[_P_KD] * s
-        - params[_P_W] * sat
+        - p.kd * s
+        - p.w * sat
     ) / b
-    u = clamp(u, params[_P_U_MAX])
+    u = clamp(u, p.u_max)
 
     diagnostics[0] = s
     diagnostics[1] = f_fuzzy

@@ -163,8 +163,7 @@ def run_kernel(
     p: PlantConstants,
     c: SensorConstants,
     s: ServoConstants,
-    controller_kind: int,
-    controller_params: np.ndarray,
+    controller,
     controller_state: np.ndarray,
     mode: int,
     dt: float,
@@ -198,7 +197,6 @@ def run_kernel(
     """
     # Borrowed views: numba's reference counting of arrays passed around the
     # loop is atomic and cost a third of each step (docs/performance.md).
-    controller_params = borrowed(controller_params)
     controller_state = borrowed(controller_state)
     theta_cmd = borrowed(theta_cmd)
     reference_base = borrowed(reference_base)
@@ -270,9 +268,7 @@ def run_kernel(
         meas[M_TORQUE_REF_ACCEL] = d2T_r
 
         # 2. control
-        u = torque_controller_step(
-            controller_kind, controller_params, controller_state, meas, diagnostics
-        )
+        u = torque_controller_step(controller, controller_state, meas, diagnostics)
         if not math.isfinite(u):
             return STATUS_BAD_CONTROL, k, -1
 

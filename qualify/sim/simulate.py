@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
+from qualify.control.dispatch import controller_argument
 from qualify.control.interface import TorqueController
 from qualify.control.servo import servo_constants
 from qualify.errors import ParameterError, SimulationDiverged
@@ -263,8 +264,7 @@ def simulate(
         p,
         sensor_constants(rig, dt),
         servo_constants(rig.actuator),
-        controller.kind,
-        controller.parameters(dt),
+        controller_argument(controller, dt),
         controller_state,
         mode,
         dt,
