@@ -256,6 +256,15 @@ class Family:
                 raise KindError(f"{where}: slot {slot!r} has no registered kind")
         self._fillers = {slot: zero_record(fields[slot]) for slot in list(fields)[1:]}
 
+    def idle_bundle(self, number: int) -> Any:
+        """The bundle with kind ``number`` (one no branch takes: the family's part idle)
+        and every slot zero."""
+        if self._bundle is None:
+            raise KindError(f"{self.name}: the bundle is not sealed ({self.edit_here})")
+        if number in self._by_number:
+            raise KindError(f"{self.name}: kind {number} is registered, it cannot mean idle")
+        return self._bundle(kind=number, **self._fillers)
+
     def __getitem__(self, number: int) -> Kind:
         try:
             return self._by_number[number]

@@ -17,10 +17,26 @@ import difflib
 import math
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    ValidationError,
+    ValidatorFunctionWrapHandler,
+    field_validator,
+)
+from pydantic_core import InitErrorDetails, PydanticCustomError
 
 from qualify.errors import ParameterError
 from qualify.fields import NonNegative, Positive, StrictModel
+from qualify.rig.friction import (
+    FRICTION_MODELS,
+    CoulombViscousFriction,
+    FrictionSpec,
+    LuGreFriction,
+)
+
+__all__ = ["CoulombViscousFriction", "LuGreFriction"]  # re-exported: the friction models
 
 
 class CurrentLoop(StrictModel):
@@ -186,28 +202,6 @@ class ControlTiming(StrictModel):
     )
 
 
-class LuGreFriction(StrictModel):
-    """LuGre friction on the loading motor (Canudas de Wit et al. 1995; seed Eq. 8)."""
-
-    enabled: bool = Field(True, description="Switch friction on or off.")
-    coulomb_Nm: Positive = Field(2.7, description="Coulomb friction F_c [Nm] (seed).")
-    static_Nm: Positive = Field(3.0, description="Static friction F_s [Nm] (seed).")
-    stribeck_velocity_rad_s: Positive = Field(0.001, description="v_s [rad/s] (seed 'alpha').")
-    sigma0_Nm_per_rad: Positive = Field(260.0, description="Bristle stiffness [Nm/rad] (seed).")
-    sigma1_Nm_s_per_rad: NonNegative = Field(2.5, description="Bristle damping [Nm s/rad].")
-    sigma2_Nm_s_per_rad: NonNegative = Field(
-        0.022, description="Viscous friction [Nm s/rad] (seed prints it as a second sigma0)."
-    )
-
-    @model_validator(mode="after")
-    def _static_at_least_coulomb(self) -> LuGreFriction:
-        if self.static_Nm < self.coulomb_Nm:
-            raise ValueError(
-                f"static_Nm ({self.static_Nm}) must be >= coulomb_Nm ({self.coulomb_Nm})"
-            )
-        return self
-
-
 class BldcMotor(StrictModel):
     """The actuator's BLDC motor as its equivalent DC machine (assumed values)."""
 
@@ -278,8 +272,43 @@ class Rig(StrictModel):
     shaft: Shaft = Field(default_factory=Shaft)
     sensors: Sensors = Field(default_factory=Sensors)
     timing: ControlTiming = Field(default_factory=ControlTiming)
-    friction: LuGreFriction = Field(default_factory=LuGreFriction)
+    friction: FrictionSpec = Field(
+        default_factory=LuGreFriction,
+        description="Friction on the loading motor; `model` chooses it: lugre (the default) or "
+        "coulomb_viscous (qualify/rig/friction.py).",
+    )
     actuator: ActuatorUnderTest = Field(default_factory=ActuatorUnderTest)
+
+    @field_validator("friction", mode="wrap")
+    @classmethod
+    def _friction_paths(cls, value: Any, handler: ValidatorFunctionWrapHandler) -> Any:
+        """Errors inside the chosen model at ``friction.<key>``, without pydantic's union tag
+        (``friction.lugre.<key>``), so paths are those of the file."""
+        try:
+            return handler(value)
+        except ValidationError as exc:
+            details = []
+            for err in exc.errors():
+                loc = err["loc"]
+                if loc and loc[0] in FRICTION_MODELS:
+                    loc = loc[1:]
+                detail = InitErrorDetails(type=err["type"], loc=loc, input=err["input"])
+                if err["type"] == "union_tag_invalid" and isinstance(value, dict):
+                    detail = InitErrorDetails(
+                        type=PydanticCustomError(
+                            "friction_model",
+                            "unknown friction model, expected one of {models}",
+                            {"models": ", ".join(FRICTION_MODELS)},
+                        ),
+                        loc=("model",),
+                        input=value.get("model"),
+                    )
+                    details.append(detail)
+                    continue
+                if "ctx" in err:
+                    detail["ctx"] = err["ctx"]
+                details.append(detail)
+            raise ValidationError.from_exception_data(exc.title, details) from None
 
     @classmethod
     def ideal(cls) -> Rig:
@@ -310,7 +339,11 @@ class Rig(StrictModel):
                         f"rig override {path!r}: {leaf!r} is a group of parameters; "
                         "give a mapping or a path inside it"
                     )
-                value = {**node[leaf], **value}  # keys not given keep their values
+                if value.get("model", node[leaf].get("model")) == node[leaf].get("model"):
+                    value = {**node[leaf], **value}  # keys not given keep their values
+                # another model: its own parameters only (those not given take its defaults)
+            elif leaf == "model" and value != node[leaf]:
+                node.clear()  # a new model starts from its own defaults
             node[leaf] = value
         return build_rig(data, source=f"rig override {'/'.join(overrides)}")
 

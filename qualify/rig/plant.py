@@ -5,7 +5,7 @@ State vector ``x`` (SI units), indices below:
     i_q, i_d        loading-motor d-q currents [A]
     xi_d, xi_q      integrals of the drive's current errors (analog PIs) [A s]
     w_m, th_m       loading-motor speed [rad/s] and angle [rad]
-    z               LuGre bristle deflection [rad]
+    z               the friction model's state (LuGre: bristle deflection) [rad]
     i_a, w_a, th_a  actuator current [A], output speed [rad/s], angle [rad]
     E_in ... E_fric energy integrals [J] (bookkeeping, see ``energy terms``)
 
@@ -27,7 +27,7 @@ import numpy as np
 
 from qualify.jit import jit
 from qualify.rig.actuator import actuator_derivatives
-from qualify.rig.friction import lugre
+from qualify.rig.friction import friction_step
 from qualify.rig.loading_motor import (
     current_derivatives,
     electromagnetic_torque,
@@ -93,14 +93,6 @@ class PlantConstants(NamedTuple):
     Ki_d: float
     # shaft
     K_s: float
-    # friction
-    friction_on: bool
-    F_c: float
-    F_s: float
-    v_s: float
-    sigma0: float
-    sigma1: float
-    sigma2: float
     # actuator under test (referred to the output)
     R_a: float
     L_a: float
@@ -112,8 +104,9 @@ class PlantConstants(NamedTuple):
 
 
 def plant_constants(rig: Rig) -> PlantConstants:
-    """Flatten validated rig parameters into the kernel's constants."""
-    lm, fr, act = rig.loading_motor, rig.friction, rig.actuator
+    """Flatten validated rig parameters into the kernel's constants (friction apart:
+    :func:`qualify.rig.friction.friction_argument`)."""
+    lm, act = rig.loading_motor, rig.actuator
     w_d = 2.0 * math.pi * lm.d_axis_bandwidth_Hz
     w_q = 2.0 * math.pi * lm.current_loop.bandwidth_Hz
     k_ci = lm.current_loop.gain_A_per_V
@@ -144,13 +137,6 @@ def plant_constants(rig: Rig) -> PlantConstants:
         Kp_d=lm.inductance_d_H * w_d,
         Ki_d=lm.resistance_ohm * w_d,
         K_s=rig.shaft.stiffness_Nm_per_rad,
-        friction_on=fr.enabled,
-        F_c=fr.coulomb_Nm,
-        F_s=fr.static_Nm,
-        v_s=fr.stribeck_velocity_rad_s,
-        sigma0=fr.sigma0_Nm_per_rad,
-        sigma1=fr.sigma1_Nm_s_per_rad,
-        sigma2=fr.sigma2_Nm_s_per_rad,
         R_a=act.motor.resistance_ohm,
         L_a=act.motor.inductance_H,
         k_t_a=act.motor.torque_constant_Nm_per_A,
@@ -162,11 +148,12 @@ def plant_constants(rig: Rig) -> PlantConstants:
 
 
 @jit
-def friction_torque(x: np.ndarray, p: PlantConstants) -> tuple[float, float]:
-    """dz/dt and the friction torque T_f [Nm] at state x (both 0 with friction off)."""
-    if not p.friction_on:
-        return 0.0, 0.0
-    return lugre(x[X_WM], x[X_Z], p.F_c, p.F_s, p.v_s, p.sigma0, p.sigma1, p.sigma2)
+def friction_torque(x: np.ndarray, friction) -> tuple[float, float]:
+    """dz/dt and the friction torque T_f [Nm] at state x (both 0 with friction off).
+
+    ``friction`` is what :func:`qualify.rig.friction.friction_argument` gives.
+    """
+    return friction_step(friction, x[X_WM], x[X_Z])
 
 
 @jit
@@ -193,12 +180,14 @@ def derivatives(
     th_a_in: float,
     w_a_in: float,
     p: PlantConstants,
+    friction,
     dx: np.ndarray,
 ) -> None:
     """Write dx/dt of the coupled rig into ``dx``.
 
     ``q_input`` and ``v_a`` are the held drive inputs; ``th_a_in`` and ``w_a_in``
-    are the actuator's angle and speed in the locked and prescribed modes.
+    are the actuator's angle and speed in the locked and prescribed modes;
+    ``friction`` is the friction model's compiled argument.
     """
     i_q = x[X_IQ]
     i_d = x[X_ID]
@@ -214,7 +203,7 @@ def derivatives(
     u_q, u_d, dxi_q, dxi_d = drive_voltages(x, q_input, p)
     di_q, di_d = current_derivatives(u_q, u_d, i_q, i_d, w_m, p.R, p.L_d, p.L_q, p.k_b, p.P)
     T_e = electromagnetic_torque(i_q, i_d, p.k_t, p.P, p.L_d, p.L_q)
-    dz, T_f = friction_torque(x, p)
+    dz, T_f = friction_torque(x, friction)
 
     dx[X_IQ] = di_q
     dx[X_ID] = di_d

@@ -133,20 +133,20 @@ def torque_reference(
 
 @jit
 def _rk4_substep(
-    x, h, qa, qb, qc, v_a, mode, th0, w0, th1, w1, th2, w2, p, k1, k2, k3, k4, xs
+    x, h, qa, qb, qc, v_a, mode, th0, w0, th1, w1, th2, w2, p, f, k1, k2, k3, k4, xs
 ) -> None:
     """One RK4 step; q-axis input qa, qb, qc at its start, middle and end."""
     n = x.shape[0]
-    derivatives(x, qa, v_a, mode, th0, w0, p, k1)
+    derivatives(x, qa, v_a, mode, th0, w0, p, f, k1)
     for i in range(n):
         xs[i] = x[i] + 0.5 * h * k1[i]
-    derivatives(xs, qb, v_a, mode, th1, w1, p, k2)
+    derivatives(xs, qb, v_a, mode, th1, w1, p, f, k2)
     for i in range(n):
         xs[i] = x[i] + 0.5 * h * k2[i]
-    derivatives(xs, qb, v_a, mode, th1, w1, p, k3)
+    derivatives(xs, qb, v_a, mode, th1, w1, p, f, k3)
     for i in range(n):
         xs[i] = x[i] + h * k3[i]
-    derivatives(xs, qc, v_a, mode, th2, w2, p, k4)
+    derivatives(xs, qc, v_a, mode, th2, w2, p, f, k4)
     for i in range(n):
         x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
 
@@ -161,6 +161,7 @@ def kernel_workspace(n_diagnostics: int, delay_samples: int) -> np.ndarray:
 @jit
 def run_kernel(
     p: PlantConstants,
+    friction,
     c: SensorConstants,
     s: ServoConstants,
     controller,
@@ -297,7 +298,7 @@ def run_kernel(
 
         # 4. record
         u_q, u_d, _, _ = drive_voltages(x, amplifier, p)
-        _, T_f = friction_torque(x, p)
+        _, T_f = friction_torque(x, friction)
         out[S_TIME, k] = k * dt
         out[S_THETA_CMD, k] = th_cmd
         out[S_THETA_A, k] = th_a
@@ -348,7 +349,26 @@ def run_kernel(
                 lag *= lag_half
                 qc = command + lag
             _rk4_substep(
-                x, h, qa, qb, qc, v_a, mode, th0, w0, th1, w1, th2, w2, p, k1, k2, k3, k4, xs
+                x,
+                h,
+                qa,
+                qb,
+                qc,
+                v_a,
+                mode,
+                th0,
+                w0,
+                th1,
+                w1,
+                th2,
+                w2,
+                p,
+                friction,
+                k1,
+                k2,
+                k3,
+                k4,
+                xs,
             )
         if lagging:
             amplifier = command + lag

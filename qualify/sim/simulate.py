@@ -20,6 +20,7 @@ from qualify.control.servo import servo_constants
 from qualify.errors import ParameterError, SimulationDiverged
 from qualify.loads import LoadCalculator, LoadReference, load_reference
 from qualify.profiles import Profile
+from qualify.rig.friction import FrictionModel, friction_argument
 from qualify.rig.params import Rig
 from qualify.rig.plant import (
     ACTUATOR_COUPLED,
@@ -125,7 +126,7 @@ class SimulationResult:
         return self.control_period_s / self.substeps
 
 
-def spectral_radius(p: PlantConstants, mode: int) -> float:
+def spectral_radius(p: PlantConstants, friction, mode: int) -> float:
     """Largest |eigenvalue| [1/s] of the plant linearised at rest (central differences)."""
     n = 10  # the dynamic states; the energy integrals feed nothing back
     x0 = np.zeros(N_STATES)
@@ -136,27 +137,36 @@ def spectral_radius(p: PlantConstants, mode: int) -> float:
         xp, xm = x0.copy(), x0.copy()
         xp[j] += eps
         xm[j] -= eps
-        derivatives(xp, 0.0, 0.0, mode, 0.0, 0.0, p, d_plus)
-        derivatives(xm, 0.0, 0.0, mode, 0.0, 0.0, p, d_minus)
+        derivatives(xp, 0.0, 0.0, mode, 0.0, 0.0, p, friction, d_plus)
+        derivatives(xm, 0.0, 0.0, mode, 0.0, 0.0, p, friction, d_minus)
         jac[:, j] = (d_plus[:n] - d_minus[:n]) / (2 * eps)
     return float(np.max(np.abs(np.linalg.eigvals(jac))))
 
 
-def choose_substeps(p: PlantConstants, mode: int, dt: float, max_speed_rad_s: float) -> int:
+def choose_substeps(
+    p: PlantConstants,
+    friction: FrictionModel,
+    mode: int,
+    dt: float,
+    max_speed_rad_s: float,
+) -> int:
     """RK4 substeps per control period so that h times the fastest mode stays <= 1.
 
     The fastest mode is the larger of the linearised plant's spectral radius
-    and the LuGre bristle mode sigma0 |v| / F_c at the largest possible speed.
+    and the friction model's own fastest mode at the largest possible speed
+    (LuGre: the bristle mode sigma0 |v| / F_c).
     """
-    rho = spectral_radius(p, mode)
-    if p.friction_on:
-        rho = max(rho, p.sigma0 * max_speed_rad_s / p.F_c)
+    rho = spectral_radius(p, friction_argument(friction), mode)
+    if friction.enabled:
+        rho = max(rho, friction.fastest_mode_1_per_s(max_speed_rad_s))
     return max(1, math.ceil(rho * dt / RK4_STEP_RADIUS))
 
 
-def check_substeps(p: PlantConstants, mode: int, dt: float, substeps: int) -> None:
+def check_substeps(
+    p: PlantConstants, friction: FrictionModel, mode: int, dt: float, substeps: int
+) -> None:
     """Reject a substep count that puts the linearised plant outside RK4's stability region."""
-    rho = spectral_radius(p, mode)
+    rho = spectral_radius(p, friction_argument(friction), mode)
     needed = math.ceil(rho * dt / RK4_STABILITY_RADIUS)
     if substeps < max(1, needed):
         raise ParameterError(
@@ -241,10 +251,10 @@ def simulate(
         coarse_speed = _sampled("profile rate", command[1], n_steps)
         max_speed += float(np.max(np.abs(coarse_speed)))
     if options.substeps is None:
-        n_sub = choose_substeps(p, mode, dt, max_speed)
+        n_sub = choose_substeps(p, rig.friction, mode, dt, max_speed)
     else:
         n_sub = options.substeps
-        check_substeps(p, mode, dt, n_sub)
+        check_substeps(p, rig.friction, mode, dt, n_sub)
     if mode == ACTUATOR_PRESCRIBED:
         stage_t = np.arange(2 * n_steps * n_sub + 1) * (dt / (2 * n_sub))
         angle, speed, _ = profile.command(stage_t)
@@ -262,6 +272,7 @@ def simulate(
     controller_state = controller.initial_state()
     status, k_stop, state_index = run_kernel(
         p,
+        friction_argument(rig.friction),
         sensor_constants(rig, dt),
         servo_constants(rig.actuator),
         controller_argument(controller, dt),
