@@ -16,12 +16,35 @@ from numba.extending import intrinsic
 
 
 def jit(function: Callable) -> Callable:
-    """Compile ``function`` with numba, cached across processes.
+    """Compile ``function`` with numba, cached across processes if it is qualify's own.
 
     Compiled callers inline it (numba IR inlining, so that reference counting
-    between caller and callee can be pruned).
+    between caller and callee can be pruned). Functions of other modules (a
+    plug-in kind's step, ``docs/extending.md``) are not cached on disk: they
+    are inlined into a loop compiled in the process (:func:`uncached`), and
+    their cache folders would only litter qualify's cache.
     """
-    return njit(cache=True, inline="always")(function)
+    own = function.__module__.split(".")[0] == "qualify"
+    return njit(cache=own, inline="always")(function)
+
+
+_UNCACHED: dict[Callable, Callable] = {}
+
+
+def uncached(function: Callable) -> Callable:
+    """The compiled ``function`` (made with :func:`jit`) again, without the on-disk cache.
+
+    For arguments whose types are defined outside qualify (a plug-in kind's
+    record, ``docs/extending.md``): numba's cache index names every argument
+    type it was compiled for, and unpickling it in a process that cannot
+    import that type's module would fail for every signature. The twin is
+    compiled once a process for each signature; what it calls is inlined as
+    usual.
+    """
+    twin = _UNCACHED.get(function)
+    if twin is None:
+        twin = _UNCACHED[function] = njit(function.py_func)
+    return twin
 
 
 @intrinsic

@@ -214,6 +214,11 @@ class Family:
             raise KindError(f"{where}: the step function must be compiled (qualify.jit.jit)")
         if slot is not None:
             self._check_slot(slot, record, where)
+        elif record is (self._bundle or ()) or any(k.record is record for k in self.kinds()):
+            raise KindError(
+                f"{where}: a plug-in's record type names its step, so it must be its own; "
+                f"{record.__name__} is already used by another {self.name} kind"
+            )
         kind = Kind(self.name, number, name, record, step, slot, owner)
         self._by_number[number] = kind
         self._by_name[name] = kind
@@ -256,6 +261,14 @@ class Family:
                 raise KindError(f"{where}: slot {slot!r} has no registered kind")
         self._fillers = {slot: zero_record(fields[slot]) for slot in list(fields)[1:]}
 
+    def unregister(self, number: int) -> None:
+        """Remove a plug-in kind (a test undoing its registration); built-ins stay."""
+        kind = self[number]
+        if kind.slot is not None:
+            raise KindError(f"{self.name} kind {kind.name!r} is built in; it cannot be removed")
+        del self._by_number[number]
+        del self._by_name[kind.name]
+
     def idle_bundle(self, number: int) -> Any:
         """The bundle with kind ``number`` (one no branch takes: the family's part idle)
         and every slot zero."""
@@ -273,6 +286,18 @@ class Family:
                 f"{self.name} kind {number} is not registered (registered: "
                 f"{', '.join(f'{k.number} {k.name}' for k in self.kinds())})"
             ) from None
+
+    def plugin_step(self, record: type) -> Callable | None:
+        """The compiled step of the plug-in kind whose record type is ``record``, if any."""
+        for kind in self._by_number.values():
+            if kind.slot is None and kind.record is record:
+                return kind.step
+        return None
+
+    @property
+    def bundle(self) -> type | None:
+        """The compiled bundle of the built-in kinds (None before :meth:`seal`)."""
+        return self._bundle
 
     def kinds(self) -> list[Kind]:
         """The registered kinds, by number."""

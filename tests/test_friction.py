@@ -1,4 +1,5 @@
-"""LuGre friction: Stribeck steady state and pre-sliding stiffness (Canudas de Wit 1995)."""
+"""Friction: LuGre's Stribeck steady state and pre-sliding stiffness (Canudas de Wit 1995);
+Coulomb + viscous in the rig; the rig's choice of model."""
 
 from __future__ import annotations
 
@@ -7,9 +8,11 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from qualify.control import OpenLoop
+from qualify.errors import ParameterError
 from qualify.profiles import FunctionProfile, SineProfile
 from qualify.rig import Rig
-from qualify.rig.friction import lugre
+from qualify.rig.friction import CoulombViscousFriction, LuGreFriction, lugre
+from qualify.rig.params import build_rig
 from qualify.sim import Scenario, simulate
 
 FR = Rig.ideal().friction
@@ -81,3 +84,42 @@ def test_presliding_small_motion_shows_bristle_stiffness() -> None:
     assert stiffness == pytest.approx(sigma0, rel=0.01)
     assert damping == pytest.approx(sigma1 + sigma2, rel=0.05)
     assert steady.friction_Nm.abs().max() < 0.01 * F_c  # far from breakaway
+
+
+COULOMB_VISCOUS = Rig.ideal().with_overrides(
+    {"friction": {"model": "coulomb_viscous", "viscous_Nm_s_per_rad": 0.05}}
+)
+
+
+@pytest.mark.parametrize("speed", [-2.0, 0.004, 0.02, 0.5, 3.0])
+def test_coulomb_viscous_in_the_rig_is_its_formula(speed: float) -> None:
+    """Dragged at constant speed: T_f = F_c tanh(v / v_e) + B_f v, no state, and the motor's
+    torque balance agrees."""
+    fr = COULOMB_VISCOUS.friction
+    scenario = Scenario(actuator="prescribed", profile=_ramp(speed, 4.0))  # c / K_s: 0.3 s
+    sig = simulate(COULOMB_VISCOUS, OpenLoop(), scenario).signals
+    expected = fr.coulomb_Nm * np.tanh(sig.omega_m_rad_s / fr.smoothing_velocity_rad_s)
+    expected += fr.viscous_Nm_s_per_rad * sig.omega_m_rad_s
+    np.testing.assert_allclose(sig.friction_Nm, expected, rtol=1e-12, atol=1e-14)
+    assert (sig.bristle_z_rad == 0.0).all()
+    last = sig.iloc[-1]
+    assert last.omega_m_rad_s == pytest.approx(speed, rel=1e-4)
+    lm = COULOMB_VISCOUS.loading_motor
+    inferred = (
+        lm.torque_constant_Nm_per_A * last.i_q_A
+        - lm.viscous_damping_Nm_s_per_rad * last.omega_m_rad_s
+        - last.torque_load_Nm
+    )
+    assert inferred == pytest.approx(last.friction_Nm, rel=1e-3)
+
+
+def test_the_rig_chooses_its_friction_model() -> None:
+    assert isinstance(Rig().friction, LuGreFriction)  # a group without `model` is LuGre
+    assert build_rig({"friction": {"coulomb_Nm": 2.0}}).friction.coulomb_Nm == 2.0
+    switched = Rig().with_overrides({"friction.model": "coulomb_viscous"})
+    assert switched.friction == CoulombViscousFriction()  # its own defaults, not LuGre's keys
+    assert switched.with_overrides({"friction.model": "lugre"}) == Rig()
+    with pytest.raises(ParameterError, match=r"friction\.model: unknown friction model, "):
+        build_rig({"friction": {"model": "dahl"}})
+    with pytest.raises(ParameterError, match=r"friction\.sigma0_Nm_per_rad: Extra inputs"):
+        build_rig({"friction": {"model": "coulomb_viscous", "sigma0_Nm_per_rad": 1.0}})

@@ -21,6 +21,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
+from numba.extending import overload
 
 from qualify.control.interface import CONTROLLERS, TorqueController
 from qualify.control.open_loop import OPEN_LOOP_KIND, OpenLoop, OpenLoopRecord, open_loop_step
@@ -84,21 +85,44 @@ def controller_argument(controller: TorqueController, control_period_s: float):
 
 @jit
 def builtin_controller_step(
-    c: ControllerBundle,
+    controller: ControllerBundle,
     state: np.ndarray,
     measurement: np.ndarray,
     diagnostics: np.ndarray,
 ) -> float:
-    """Run one sample of the built-in controller of kind ``c.kind``; returns u [V] (NaN if
-    the kind has no branch)."""
-    kind = c.kind
+    """Run one sample of the built-in controller of kind ``controller.kind``; returns u [V]
+    (NaN if the kind has no branch)."""
+    kind = controller.kind
     if kind in (AFSMC_KIND, SMC_KIND):
-        return sliding_mode_step(c.sliding_mode, state, measurement, diagnostics)
+        return sliding_mode_step(controller.sliding_mode, state, measurement, diagnostics)
     if kind == PID_FF_KIND:
-        return pid_feedforward_step(c.pid_ff, state, measurement, diagnostics)
+        return pid_feedforward_step(controller.pid_ff, state, measurement, diagnostics)
     if kind == OPEN_LOOP_KIND:
-        return open_loop_step(c.open_loop, state, measurement, diagnostics)
+        return open_loop_step(controller.open_loop, state, measurement, diagnostics)
     return np.nan
 
 
-torque_controller_step = builtin_controller_step
+def torque_controller_step(controller, state, measurement, diagnostics) -> float:
+    """One sample of the controller ``controller`` stands for (compiled code only).
+
+    Resolved when the kernel is compiled, from the argument's type: the
+    bundle goes to :func:`builtin_controller_step`, a plug-in's record to its
+    registered step.
+    """
+    raise NotImplementedError("torque_controller_step exists in compiled code only")
+
+
+@overload(torque_controller_step, inline="always")
+def _torque_controller_step(controller, state, measurement, diagnostics):
+    record = getattr(controller, "instance_class", None)
+    if record is ControllerBundle:
+        step = builtin_controller_step
+    else:
+        step = CONTROLLERS.plugin_step(record) if record is not None else None
+        if step is None:
+            return None  # numba reports that no implementation takes this argument type
+
+    def implementation(controller, state, measurement, diagnostics):
+        return step(controller, state, measurement, diagnostics)
+
+    return implementation

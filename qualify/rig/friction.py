@@ -37,6 +37,7 @@ from __future__ import annotations
 import math
 from typing import Annotated, Any, ClassVar, Literal, NamedTuple
 
+from numba.extending import overload
 from pydantic import Discriminator, Field, Tag, model_validator
 
 from qualify.fields import NonNegative, Positive, StrictModel
@@ -270,14 +271,38 @@ def friction_argument(model: FrictionModel) -> Any:
 
 
 @jit
-def builtin_friction_step(f: FrictionBundle, v: float, z: float) -> tuple[float, float]:
-    """dz/dt and T_f [Nm] of the built-in model of kind ``f.kind`` (0, 0 when off)."""
-    kind = f.kind
+def builtin_friction_step(friction: FrictionBundle, v: float, z: float) -> tuple[float, float]:
+    """dz/dt and T_f [Nm] of the built-in model of kind ``friction.kind`` (0, 0 when off)."""
+    kind = friction.kind
     if kind == LUGRE_KIND:
-        return lugre_step(f.lugre, v, z)
+        return lugre_step(friction.lugre, v, z)
     if kind == COULOMB_VISCOUS_KIND:
-        return coulomb_viscous_step(f.coulomb_viscous, v, z)
+        return coulomb_viscous_step(friction.coulomb_viscous, v, z)
     return 0.0, 0.0
 
 
-friction_step = builtin_friction_step
+def friction_step(friction, v: float, z: float) -> tuple[float, float]:
+    """dz/dt and T_f of the model ``friction`` stands for (compiled code only).
+
+    Resolved when the plant is compiled, from the argument's type: the bundle
+    goes to :func:`builtin_friction_step`, a plug-in's record to its step.
+    """
+    raise NotImplementedError("friction_step exists in compiled code only")
+
+
+@overload(friction_step)
+def _friction_step(friction, v, z):
+    # Compiled as a function of scalars that LLVM inlines into the plant (no call is left
+    # in the loop); numba's own inlining of it (inline="always") trips its SSA checks.
+    record = getattr(friction, "instance_class", None)
+    if record is FrictionBundle:
+        step = builtin_friction_step
+    else:
+        step = FRICTION.plugin_step(record) if record is not None else None
+        if step is None:
+            return None  # numba reports that no implementation takes this argument type
+
+    def implementation(friction, v, z):
+        return step(friction, v, z)
+
+    return implementation

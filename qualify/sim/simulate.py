@@ -14,13 +14,14 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
-from qualify.control.dispatch import controller_argument
+from qualify.control.dispatch import ControllerBundle, controller_argument
 from qualify.control.interface import TorqueController
 from qualify.control.servo import servo_constants
 from qualify.errors import ParameterError, SimulationDiverged
+from qualify.jit import uncached
 from qualify.loads import LoadCalculator, LoadReference, load_reference
 from qualify.profiles import Profile
-from qualify.rig.friction import FrictionModel, friction_argument
+from qualify.rig.friction import FrictionBundle, FrictionModel, friction_argument
 from qualify.rig.params import Rig
 from qualify.rig.plant import (
     ACTUATOR_COUPLED,
@@ -129,7 +130,11 @@ class SimulationResult:
 
 
 def spectral_radius(p: PlantConstants, friction, mode: int) -> float:
-    """Largest |eigenvalue| [1/s] of the plant linearised at rest (central differences)."""
+    """Largest |eigenvalue| [1/s] of the plant linearised at rest (central differences).
+
+    ``friction`` is the friction model's compiled argument.
+    """
+    rates = derivatives if isinstance(friction, FrictionBundle) else uncached(derivatives)
     n = 10  # the dynamic states; the energy integrals feed nothing back
     x0 = np.zeros(N_STATES)
     jac = np.zeros((n, n))
@@ -139,8 +144,8 @@ def spectral_radius(p: PlantConstants, friction, mode: int) -> float:
         xp, xm = x0.copy(), x0.copy()
         xp[j] += eps
         xm[j] -= eps
-        derivatives(xp, 0.0, 0.0, mode, 0.0, 0.0, p, friction, d_plus)
-        derivatives(xm, 0.0, 0.0, mode, 0.0, 0.0, p, friction, d_minus)
+        rates(xp, 0.0, 0.0, mode, 0.0, 0.0, p, friction, d_plus)
+        rates(xm, 0.0, 0.0, mode, 0.0, 0.0, p, friction, d_minus)
         jac[:, j] = (d_plus[:n] - d_minus[:n]) / (2 * eps)
     return float(np.max(np.abs(np.linalg.eigvals(jac))))
 
@@ -272,12 +277,29 @@ def simulate(
     # every element is written by the kernel before it is read (a diverged run raises instead)
     out = np.empty((N_SIGNALS + len(controller.diagnostics), n_steps))
     controller_state = controller.initial_state()
-    status, k_stop, state_index = run_kernel(
+    if not (
+        isinstance(controller_state, np.ndarray)
+        and controller_state.dtype == np.float64
+        and controller_state.ndim == 1
+        and controller_state.flags.c_contiguous
+    ):
+        raise ParameterError(
+            f"controller {type(controller).__name__}: initial_state() must return a 1-D "
+            f"float64 array, got {controller_state!r:.60}"
+        )
+    friction = friction_argument(rig.friction)
+    controller_record = controller_argument(controller, dt)
+    kernel = run_kernel
+    if not isinstance(friction, FrictionBundle) or not isinstance(
+        controller_record, ControllerBundle
+    ):
+        kernel = uncached(run_kernel)  # a plug-in kind: compiled in this process, not cached
+    status, k_stop, state_index = kernel(
         p,
-        friction_argument(rig.friction),
+        friction,
         sensor_constants(rig, dt),
         servo_constants(rig.actuator),
-        controller_argument(controller, dt),
+        controller_record,
         LoopSettings(mode=mode, dt=dt, n_sub=n_sub, servo_every=servo_every),
         LoopInputs(
             theta_cmd=theta_cmd,

@@ -1,0 +1,283 @@
+"""The plug-in contract of docs/extending.md: kinds added from outside the package.
+
+A temporary module (written here, imported like a user's) adds a torque
+controller kind (proportional on the torque error) and a friction model kind
+(viscous only) without editing qualify; one simulate() runs both, and the
+numbers are checked exactly against what the kinds compute. The registry's
+checks (unique numbers and names, plain records, bundle slots, field counts)
+are checked on modules that break them.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+import textwrap
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+import pytest
+
+from qualify.control.dispatch import ControllerBundle, builtin_controller_step, controller_argument
+from qualify.control.interface import CONTROLLERS, N_MEASUREMENTS
+from qualify.kinds import KindError, make_record
+from qualify.loads.calculators import ProportionalLoad
+from qualify.profiles.synthetic import SineProfile
+from qualify.rig import Rig
+from qualify.rig.friction import (
+    FRICTION,
+    FrictionBundle,
+    builtin_friction_step,
+    friction_argument,
+)
+from qualify.sim import Scenario, simulate
+
+PLUGIN = '''
+from typing import ClassVar, Literal, NamedTuple
+
+from pydantic import Field
+
+from qualify.control.dispatch import register_controller
+from qualify.control.interface import M_TORQUE, M_TORQUE_REF, TorqueController
+from qualify.fields import NonNegative, Positive
+from qualify.jit import jit
+from qualify.kinds import make_record
+from qualify.numerics import clamp
+from qualify.rig.friction import FrictionModel, register_friction
+
+
+class ProportionalRecord(NamedTuple):
+    kp: float  # [V/Nm]
+    u_max: float  # [V]
+
+
+class Proportional(TorqueController):
+    """u = clamp(kp (T_r - T_measured), limit)."""
+
+    type: Literal["proportional"] = "proportional"
+    kp_V_per_Nm: NonNegative = Field(0.1, description="Proportional gain [V/Nm].")
+    output_limit_V: Positive = Field(30.0, description="Clamp on u [V].")
+
+    kind: ClassVar[int] = 100
+    record: ClassVar[type] = ProportionalRecord
+    diagnostics: ClassVar[tuple[str, ...]] = ("torque_error_Nm",)
+
+    def parameters(self, control_period_s):
+        return make_record(ProportionalRecord, kp=self.kp_V_per_Nm, u_max=self.output_limit_V)
+
+
+@jit
+def proportional_step(p, state, measurement, diagnostics):
+    e = measurement[M_TORQUE_REF] - measurement[M_TORQUE]
+    diagnostics[0] = e
+    return clamp(p.kp * e, p.u_max)
+
+
+register_controller(Proportional, proportional_step)
+
+
+class ViscousRecord(NamedTuple):
+    viscous: float  # [Nm s/rad]
+
+
+class ViscousFriction(FrictionModel):
+    """T_f = B_f v: no Coulomb level, no state."""
+
+    model: Literal["viscous"] = "viscous"
+    viscous_Nm_s_per_rad: NonNegative = 0.5
+
+    kind: ClassVar[int] = 100
+    record: ClassVar[type] = ViscousRecord
+
+    def parameters(self):
+        return make_record(ViscousRecord, viscous=self.viscous_Nm_s_per_rad)
+
+
+@jit
+def viscous_step(r, v, z):
+    return 0.0, r.viscous * v
+
+
+register_friction(ViscousFriction, viscous_step)
+'''
+
+
+def _import(path: Path, source: str, name: str):
+    path.write_text(textwrap.dedent(source))
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module
+    try:
+        spec.loader.exec_module(module)
+    except BaseException:
+        del sys.modules[name]
+        raise
+    return module
+
+
+@pytest.fixture(scope="module")
+def plugin(tmp_path_factory):
+    """The example kinds, imported from a file outside the package; unregistered after."""
+    module = _import(tmp_path_factory.mktemp("plugin") / "my_kinds.py", PLUGIN, "my_kinds")
+    yield module
+    CONTROLLERS.unregister(100)
+    FRICTION.unregister(100)
+    del sys.modules["my_kinds"]
+
+
+@pytest.fixture(scope="module")
+def plugin_run(plugin):
+    """One 0.5 s coupled run with both example kinds (one compile of the loop for them)."""
+    rig = Rig().model_copy(update={"friction": plugin.ViscousFriction(viscous_Nm_s_per_rad=0.5)})
+    controller = plugin.Proportional(kp_V_per_Nm=0.2, output_limit_V=0.3)
+    scenario = Scenario(
+        duration_s=0.5,
+        actuator="coupled",
+        profile=SineProfile(amplitude_deg=5.0, frequency_Hz=3.0),
+        load=ProportionalLoad(gradient_Nm_per_deg=10.0),
+    )
+    return simulate(rig, controller, scenario)
+
+
+def test_a_plugin_controller_runs_through_simulate(plugin_run) -> None:
+    """Recipe 1: the loop ran the plug-in's step, sample for sample."""
+    sig = plugin_run.signals
+    error = sig.torque_ref_Nm.to_numpy() - sig.torque_meas_Nm.to_numpy()
+    assert np.array_equal(sig.ctrl_torque_error_Nm.to_numpy(), error)
+    assert np.array_equal(sig.u_V.to_numpy(), np.clip(0.2 * error, -0.3, 0.3))
+    assert (sig.u_V.abs() == 0.3).any()  # the clamp acted: the step is the one registered
+    assert sig.torque_load_Nm.abs().max() > 10.0  # and it loaded the actuator
+
+
+def test_a_plugin_friction_model_runs_through_simulate(plugin_run) -> None:
+    """Recipe 2: the plant integrated the plug-in's friction, and its energy balances."""
+    sig = plugin_run.signals
+    assert np.array_equal(sig.friction_Nm.to_numpy(), 0.5 * sig.omega_m_rad_s.to_numpy())
+    assert sig.friction_Nm.abs().max() > 0.01
+    assert (sig.bristle_z_rad == 0.0).all()
+    energy = plugin_run.energy
+    assert energy.friction_J > 0.0
+    assert abs(energy.residual_J) < 1e-3 * energy.electrical_in_J
+
+
+def test_plugins_reach_the_kernel_as_their_records(plugin) -> None:
+    controller = plugin.Proportional()
+    assert isinstance(controller_argument(controller, 1e-4), plugin.ProportionalRecord)
+    assert isinstance(friction_argument(plugin.ViscousFriction()), plugin.ViscousRecord)
+    disabled = plugin.ViscousFriction(enabled=False)
+    assert isinstance(friction_argument(disabled), FrictionBundle)  # off: the idle bundle
+
+
+def test_every_builtin_kind_has_its_branch_in_the_compiled_switch() -> None:
+    """The switches return NaN (controllers) or no torque (friction) for a kind without one."""
+    from qualify.control import AdaptiveFuzzySlidingMode, OpenLoop, PidFeedforward, SlidingMode
+    from qualify.rig.friction import CoulombViscousFriction, LuGreFriction
+
+    measurement = np.full(N_MEASUREMENTS, 0.5)
+    for controller in (
+        AdaptiveFuzzySlidingMode(),
+        SlidingMode(),
+        PidFeedforward(),
+        OpenLoop(offset_V=1.0),
+    ):
+        bundle = controller_argument(controller, 1e-4)
+        assert isinstance(bundle, ControllerBundle)
+        state = controller.initial_state()
+        diagnostics = np.zeros(len(controller.diagnostics))
+        u = builtin_controller_step(bundle, state, measurement, diagnostics)
+        assert np.isfinite(u) and u != 0.0, type(controller).__name__
+    assert {k.number for k in CONTROLLERS.kinds() if k.slot} == {0, 1, 2, 3}
+    for model in (LuGreFriction(), CoulombViscousFriction()):
+        _, torque = builtin_friction_step(friction_argument(model), 1.0, 0.0)
+        assert torque > 1.0, model.model
+    assert {k.name for k in FRICTION.kinds() if k.slot} == {"lugre", "coulomb_viscous"}
+
+
+BAD_KINDS = {
+    "duplicate_number": (
+        "class R(NamedTuple):\n    kp: float\n"
+        "class Dup(TorqueController):\n"
+        "    type: Literal['dup'] = 'dup'\n    kind: ClassVar[int] = 3\n"
+        "    record: ClassVar[type] = R\n"
+        "register_controller(Dup, step)\n",
+        r"controller kind number 3 is already taken by 'pid_ff' "
+        r"\(qualify\.control\.pid\.PidFeedforward\)",
+    ),
+    "duplicate_name": (
+        "class R(NamedTuple):\n    kp: float\n"
+        "class Dup(TorqueController):\n"
+        "    type: Literal['afsmc'] = 'afsmc'\n    kind: ClassVar[int] = 101\n"
+        "    record: ClassVar[type] = R\n"
+        "register_controller(Dup, step)\n",
+        r"the name 'afsmc' is already taken by controller kind 1",
+    ),
+    "array_field": (
+        "class R(NamedTuple):\n    gains: np.ndarray\n"
+        "class Arr(TorqueController):\n"
+        "    type: Literal['arr'] = 'arr'\n    kind: ClassVar[int] = 102\n"
+        "    record: ClassVar[type] = R\n"
+        "register_controller(Arr, step)\n",
+        r"R\.gains: field type .* is not float, int, bool, a record",
+    ),
+    "not_a_record": (
+        "class Vec(TorqueController):\n"
+        "    type: Literal['vec'] = 'vec'\n    kind: ClassVar[int] = 103\n"
+        "    record: ClassVar[type] = np.ndarray\n"
+        "register_controller(Vec, step)\n",
+        r"the parameter record must be a typing\.NamedTuple class",
+    ),
+    "no_such_slot": (
+        "class R(NamedTuple):\n    kp: float\n"
+        "class Slot(TorqueController):\n"
+        "    type: Literal['slot'] = 'slot'\n    kind: ClassVar[int] = 104\n"
+        "    record: ClassVar[type] = R\n"
+        "register_controller(Slot, step, slot='mine')\n",
+        r"ControllerBundle has no slot 'mine' .*add one in qualify/control/dispatch\.py",
+    ),
+    "shared_plugin_record": (
+        "from qualify.control.pid import PidRecord\n"
+        "class Share(TorqueController):\n"
+        "    type: Literal['share'] = 'share'\n    kind: ClassVar[int] = 105\n"
+        "    record: ClassVar[type] = PidRecord\n"
+        "register_controller(Share, step)\n",
+        r"a plug-in's record type names its step, so it must be its own",
+    ),
+}
+BAD_HEADER = (
+    "from typing import ClassVar, Literal, NamedTuple\n"
+    "import numpy as np\n"
+    "from qualify.control.dispatch import register_controller\n"
+    "from qualify.control.interface import TorqueController\n"
+    "from qualify.jit import jit\n"
+    "@jit\ndef step(p, state, measurement, diagnostics):\n    return 0.0\n"
+)
+
+
+@pytest.mark.parametrize("case", sorted(BAD_KINDS))
+def test_a_bad_kind_raises_when_its_module_is_imported(case, tmp_path) -> None:
+    body, message = BAD_KINDS[case]
+    before = [k.number for k in CONTROLLERS.kinds()]
+    with pytest.raises(KindError, match=message):
+        _import(tmp_path / f"bad_{case}.py", BAD_HEADER + body, f"bad_{case}")
+    assert [k.number for k in CONTROLLERS.kinds()] == before  # nothing half-registered
+
+
+class Pair(NamedTuple):
+    gain: float
+    steps: int
+
+
+def test_records_are_built_with_their_fields_checked() -> None:
+    assert make_record(Pair, 2, 3.0) == Pair(2.0, 3)
+    assert type(make_record(Pair, 2, 3.0).gain) is float  # one numba type, no recompiles
+    with pytest.raises(KindError, match=r"Pair: expected 2 values \(gain, steps\), got 3"):
+        make_record(Pair, 1.0, 2, 3)
+    with pytest.raises(KindError, match=r"missing fields \['steps'\]"):
+        make_record(Pair, gain=1.0)
+    with pytest.raises(KindError, match=r"unknown fields \['gian'\]"):
+        make_record(Pair, gian=1.0, steps=2)
+    with pytest.raises(KindError, match=r"Pair\.gain: expected a finite number"):
+        make_record(Pair, float("nan"), 2)
+    with pytest.raises(KindError, match=r"Pair\.steps: expected a whole number"):
+        make_record(Pair, 1.0, 2.5)
