@@ -192,8 +192,14 @@ class Family:
         step: Callable,
         slot: str | None = None,
         owner: str = "",
+        example: Callable[[], Any] | None = None,
     ) -> Kind:
-        """Add a kind; raises :class:`KindError` if it clashes or its parts do not fit."""
+        """Add a kind; raises :class:`KindError` if it clashes or its parts do not fit.
+
+        ``example`` builds a record the way a run will (the kind's defaults):
+        it must be a ``record``, so a record built with the wrong fields fails
+        here, at import, rather than in a run.
+        """
         where = f"{self.name} kind {name!r} ({owner or 'unnamed'})"
         if isinstance(number, bool) or not isinstance(number, int) or number < 0:
             raise KindError(f"{where}: the kind number must be an int >= 0, got {number!r}")
@@ -214,11 +220,23 @@ class Family:
             raise KindError(f"{where}: the step function must be compiled (qualify.jit.jit)")
         if slot is not None:
             self._check_slot(slot, record, where)
-        elif record is (self._bundle or ()) or any(k.record is record for k in self.kinds()):
+        elif any(k.record is record for k in self.kinds()):
             raise KindError(
                 f"{where}: a plug-in's record type names its step, so it must be its own; "
                 f"{record.__name__} is already used by another {self.name} kind"
             )
+        if example is not None:
+            try:
+                built = example()
+            except NotImplementedError:
+                raise KindError(f"{where}: define parameters(), which builds its record") from None
+            except KindError as exc:
+                raise KindError(f"{where}: its defaults do not build a record: {exc}") from None
+            if type(built) is not record:
+                raise KindError(
+                    f"{where}: its parameters are a {type(built).__name__}, not its record "
+                    f"{record.__name__}"
+                )
         kind = Kind(self.name, number, name, record, step, slot, owner)
         self._by_number[number] = kind
         self._by_name[name] = kind

@@ -235,6 +235,33 @@ BAD_KINDS = {
         "register_controller(Slot, step, slot='mine')\n",
         r"ControllerBundle has no slot 'mine' .*add one in qualify/control/dispatch\.py",
     ),
+    "wrong_length": (
+        "class R(NamedTuple):\n    kp: float\n    u_max: float\n"
+        "class Short(TorqueController):\n"
+        "    type: Literal['short'] = 'short'\n    kind: ClassVar[int] = 106\n"
+        "    record: ClassVar[type] = R\n"
+        "    def parameters(self, control_period_s):\n        return make_record(R, 0.1)\n"
+        "register_controller(Short, step)\n",
+        r"its defaults do not build a record: R: expected 2 values \(kp, u_max\), got 1",
+    ),
+    "wrong_record": (
+        "class R(NamedTuple):\n    kp: float\n"
+        "class S(NamedTuple):\n    kp: float\n"
+        "class Other(TorqueController):\n"
+        "    type: Literal['other'] = 'other'\n    kind: ClassVar[int] = 107\n"
+        "    record: ClassVar[type] = R\n"
+        "    def parameters(self, control_period_s):\n        return make_record(S, 0.1)\n"
+        "register_controller(Other, step)\n",
+        r"its parameters are a S, not its record R",
+    ),
+    "no_parameters": (
+        "class R(NamedTuple):\n    kp: float\n"
+        "class Lazy(TorqueController):\n"
+        "    type: Literal['lazy'] = 'lazy'\n    kind: ClassVar[int] = 108\n"
+        "    record: ClassVar[type] = R\n"
+        "register_controller(Lazy, step)\n",
+        r"define parameters\(\), which builds its record",
+    ),
     "shared_plugin_record": (
         "from qualify.control.pid import PidRecord\n"
         "class Share(TorqueController):\n"
@@ -250,6 +277,7 @@ BAD_HEADER = (
     "from qualify.control.dispatch import register_controller\n"
     "from qualify.control.interface import TorqueController\n"
     "from qualify.jit import jit\n"
+    "from qualify.kinds import make_record\n"
     "@jit\ndef step(p, state, measurement, diagnostics):\n    return 0.0\n"
 )
 

@@ -22,6 +22,7 @@ from typing import NamedTuple
 
 import numpy as np
 from numba.extending import overload
+from pydantic import ValidationError
 
 from qualify.control.interface import CONTROLLERS, TorqueController
 from qualify.control.open_loop import OPEN_LOOP_KIND, OpenLoop, OpenLoopRecord, open_loop_step
@@ -68,7 +69,21 @@ def register_controller(cls: type[TorqueController], step, slot: str | None = No
     owner = f"{cls.__module__}.{cls.__qualname__}"
     if number is None:
         raise KindError(f"controller {owner}: define the class variable 'kind' (its number)")
-    return CONTROLLERS.register(number, name, cls.record, step, slot, owner)
+    return CONTROLLERS.register(
+        number, name, cls.record, step, slot, owner, example=_defaults(cls, EXAMPLE_PERIOD_S)
+    )
+
+
+EXAMPLE_PERIOD_S = 1e-4  # the control period the import-time check builds records with
+
+
+def _defaults(cls: type, *args: object):
+    """Build the record of ``cls()`` (None if the class has required parameters)."""
+    try:
+        instance = cls()
+    except ValidationError:
+        return None
+    return lambda: instance.parameters(*args)
 
 
 for _number, _cls, _step, _slot in BUILT_IN:

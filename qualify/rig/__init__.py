@@ -3,6 +3,7 @@
 from qualify.rig.params import (
     ACTUATOR_DATASHEET,
     ActuatorUnderTest,
+    CoulombViscousFriction,
     LoadingMotor,
     LuGreFriction,
     Rig,
@@ -14,6 +15,7 @@ from qualify.rig.params import (
 __all__ = [
     "ACTUATOR_DATASHEET",
     "ActuatorUnderTest",
+    "CoulombViscousFriction",
     "LoadingMotor",
     "LuGreFriction",
     "Rig",

@@ -38,7 +38,7 @@ import math
 from typing import Annotated, Any, ClassVar, Literal, NamedTuple
 
 from numba.extending import overload
-from pydantic import Discriminator, Field, Tag, model_validator
+from pydantic import Discriminator, Field, Tag, ValidationError, model_validator
 
 from qualify.fields import NonNegative, Positive, StrictModel
 from qualify.jit import jit
@@ -251,9 +251,12 @@ def register_friction(cls: type[FrictionModel], step, slot: str | None = None) -
     owner = f"{cls.__module__}.{cls.__qualname__}"
     if number is None or "model" not in cls.model_fields:
         raise KindError(f"friction {owner}: define the class variable 'kind' and a 'model' field")
-    return FRICTION.register(
-        number, cls.model_fields["model"].default, cls.record, step, slot, owner
-    )
+    try:
+        example = cls().parameters
+    except ValidationError:  # required parameters: no defaults to check the record with
+        example = None
+    name = cls.model_fields["model"].default
+    return FRICTION.register(number, name, cls.record, step, slot, owner, example=example)
 
 
 for _number, _cls, _step, _slot in BUILT_IN:

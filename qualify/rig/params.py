@@ -29,14 +29,9 @@ from pydantic_core import InitErrorDetails, PydanticCustomError
 
 from qualify.errors import ParameterError
 from qualify.fields import NonNegative, Positive, StrictModel
-from qualify.rig.friction import (
-    FRICTION_MODELS,
-    CoulombViscousFriction,
-    FrictionSpec,
-    LuGreFriction,
-)
-
-__all__ = ["CoulombViscousFriction", "LuGreFriction"]  # re-exported: the friction models
+from qualify.rig.friction import FRICTION_MODELS, FrictionSpec
+from qualify.rig.friction import CoulombViscousFriction as CoulombViscousFriction  # re-exported
+from qualify.rig.friction import LuGreFriction as LuGreFriction  # re-exported
 
 
 class CurrentLoop(StrictModel):
