@@ -25,6 +25,7 @@ recompiles) and rejects a wrong number of values or a non-finite one.
 
 from __future__ import annotations
 
+import functools
 import math
 import typing
 from collections.abc import Callable
@@ -44,8 +45,10 @@ def is_record_type(record: Any) -> bool:
     return isinstance(record, type) and issubclass(record, tuple) and hasattr(record, "_fields")
 
 
+@functools.cache
 def record_fields(record: type) -> dict[str, Any]:
-    """The record's fields and their declared types (annotations resolved)."""
+    """The record's fields and their declared types (annotations resolved once a class);
+    do not modify the dict returned."""
     hints = typing.get_type_hints(record)
     return {name: hints[name] for name in record._fields}
 
