@@ -22,7 +22,7 @@ STEPS = 100_000  # 10 s at 10 kHz
 
 def main() -> None:
     """Print kernel and total time per configuration."""
-    module = sys.modules["qualify.sim.simulate"]
+    module = sys.modules["qualify.sim.kernel"]  # kernel_for returns its run_kernel
     original = module.run_kernel
     kernel_times: list[float] = []
 

@@ -8,6 +8,7 @@ gained 4 % here, see docs/performance.md).
 
 from __future__ import annotations
 
+import types
 from collections.abc import Callable
 
 from numba import njit
@@ -44,6 +45,26 @@ def uncached(function: Callable) -> Callable:
     twin = _UNCACHED.get(function)
     if twin is None:
         twin = _UNCACHED[function] = njit(function.py_func)
+    return twin
+
+
+_REBOUND: dict[tuple, Callable] = {}
+
+
+def rebound(function: Callable, **names: Callable) -> Callable:
+    """An uncached twin of the compiled ``function`` in which the global ``name`` means
+    another compiled function (inlined as usual): a plug-in's step where the source
+    calls the built-in one. Compiled once a process for each signature."""
+    key = (function, *sorted(names.items(), key=lambda item: item[0]))
+    twin = _REBOUND.get(key)
+    if twin is None:
+        source = function.py_func
+        scope = {**source.__globals__, **names}
+        copy = types.FunctionType(
+            source.__code__, scope, source.__name__, source.__defaults__, source.__closure__
+        )
+        copy.__qualname__ = source.__qualname__
+        twin = _REBOUND[key] = njit(copy)
     return twin
 
 

@@ -2,7 +2,7 @@
 
 A temporary module (written here, imported like a user's) adds a torque
 controller kind (proportional on the torque error) and a friction model kind
-(viscous only) without editing qualify; one simulate() runs both, and the
+(viscous only) without editing qualify; simulate() runs each, and the
 numbers are checked exactly against what the kinds compute. The registry's
 checks (unique numbers and names, plain records, bundle slots, field counts)
 are checked on modules that break them.
@@ -19,6 +19,7 @@ from typing import NamedTuple
 import numpy as np
 import pytest
 
+from qualify.control import PidFeedforward
 from qualify.control.dispatch import ControllerBundle, builtin_controller_step, controller_argument
 from qualify.control.interface import CONTROLLERS, N_MEASUREMENTS
 from qualify.kinds import KindError, make_record
@@ -126,18 +127,26 @@ def plugin(tmp_path_factory):
     del sys.modules["my_kinds"]
 
 
+SCENARIO = Scenario(
+    duration_s=0.5,
+    actuator="coupled",
+    profile=SineProfile(amplitude_deg=5.0, frequency_Hz=3.0),
+    load=ProportionalLoad(gradient_Nm_per_deg=10.0),
+)
+
+
 @pytest.fixture(scope="module")
 def plugin_run(plugin):
-    """One 0.5 s coupled run with both example kinds (one compile of the loop for them)."""
+    """The plug-in controller on the realistic rig (the loop compiled with its step)."""
+    return simulate(Rig(), plugin.Proportional(kp_V_per_Nm=0.2, output_limit_V=0.3), SCENARIO)
+
+
+@pytest.fixture(scope="module")
+def friction_run(plugin):
+    """A built-in controller on the rig with the plug-in friction model (the loop compiled
+    in this process for its record)."""
     rig = Rig().model_copy(update={"friction": plugin.ViscousFriction(viscous_Nm_s_per_rad=0.5)})
-    controller = plugin.Proportional(kp_V_per_Nm=0.2, output_limit_V=0.3)
-    scenario = Scenario(
-        duration_s=0.5,
-        actuator="coupled",
-        profile=SineProfile(amplitude_deg=5.0, frequency_Hz=3.0),
-        load=ProportionalLoad(gradient_Nm_per_deg=10.0),
-    )
-    return simulate(rig, controller, scenario)
+    return simulate(rig, PidFeedforward(), SCENARIO)
 
 
 def test_a_plugin_controller_runs_through_simulate(plugin_run) -> None:
@@ -150,13 +159,13 @@ def test_a_plugin_controller_runs_through_simulate(plugin_run) -> None:
     assert sig.torque_load_Nm.abs().max() > 10.0  # and it loaded the actuator
 
 
-def test_a_plugin_friction_model_runs_through_simulate(plugin_run) -> None:
+def test_a_plugin_friction_model_runs_through_simulate(friction_run) -> None:
     """Recipe 2: the plant integrated the plug-in's friction, and its energy balances."""
-    sig = plugin_run.signals
+    sig = friction_run.signals
     assert np.array_equal(sig.friction_Nm.to_numpy(), 0.5 * sig.omega_m_rad_s.to_numpy())
     assert sig.friction_Nm.abs().max() > 0.01
     assert (sig.bristle_z_rad == 0.0).all()
-    energy = plugin_run.energy
+    energy = friction_run.energy
     assert energy.friction_J > 0.0
     assert abs(energy.residual_J) < 1e-3 * energy.electrical_in_J
 

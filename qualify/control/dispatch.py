@@ -13,7 +13,8 @@ slot in :class:`ControllerBundle` (if its record is new) and its branch in
 and names are unique, that every record is a NamedTuple of plain fields and
 that bundle and table agree; a test (``tests/test_extending.py``) checks that
 every kind has its branch. A plug-in kind (:func:`register_controller`) needs
-no edit here: the kernel is compiled for its record on its own.
+no edit here: the kernel is compiled again with its step in place of
+:func:`builtin_controller_step` (:func:`qualify.sim.kernel.kernel_for`).
 """
 
 from __future__ import annotations
@@ -21,7 +22,6 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from numba.extending import overload
 from pydantic import ValidationError
 
 from qualify.control.interface import CONTROLLERS, TorqueController
@@ -117,27 +117,9 @@ def builtin_controller_step(
     return np.nan
 
 
-def torque_controller_step(controller, state, measurement, diagnostics) -> float:
-    """One sample of the controller ``controller`` stands for (compiled code only).
-
-    Resolved when the kernel is compiled, from the argument's type: the
-    bundle goes to :func:`builtin_controller_step`, a plug-in's record to its
-    registered step.
-    """
-    raise NotImplementedError("torque_controller_step exists in compiled code only")
-
-
-@overload(torque_controller_step, inline="always")
-def _torque_controller_step(controller, state, measurement, diagnostics):
-    record = getattr(controller, "instance_class", None)
-    if record is ControllerBundle:
-        step = builtin_controller_step
-    else:
-        step = CONTROLLERS.plugin_step(record) if record is not None else None
-        if step is None:
-            return None  # numba reports that no implementation takes this argument type
-
-    def implementation(controller, state, measurement, diagnostics):
-        return step(controller, state, measurement, diagnostics)
-
-    return implementation
+def plugin_step(controller_argument) -> object:
+    """The compiled step of a plug-in controller's record (the kernel's twin calls it)."""
+    step = CONTROLLERS.plugin_step(type(controller_argument))
+    if step is None:
+        raise KindError(f"no plug-in controller kind has the record {type(controller_argument)}")
+    return step

@@ -25,7 +25,8 @@ each control instant t_k = k T the loop
 The parts that come in kinds reach the loop as compiled arguments: the
 torque controller (:func:`qualify.control.dispatch.controller_argument`) and
 the friction model (:func:`qualify.rig.friction.friction_argument`), each
-the bundle of the built-in kinds or a plug-in's record (``docs/extending.md``).
+the bundle of the built-in kinds or a plug-in's record; :func:`kernel_for`
+picks the compiled loop for them (``docs/extending.md``).
 """
 
 from __future__ import annotations
@@ -35,7 +36,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from qualify.control.dispatch import torque_controller_step
+from qualify.control.dispatch import builtin_controller_step as torque_controller_step
 from qualify.control.interface import (
     M_ACCEL_A,
     M_I_A,
@@ -52,7 +53,7 @@ from qualify.control.interface import (
     N_MEASUREMENTS,
 )
 from qualify.control.servo import N_SERVO_STATES, ServoConstants, servo_step
-from qualify.jit import borrowed, jit
+from qualify.jit import borrowed, jit, rebound, uncached
 from qualify.rig.loading_motor import drive_command
 from qualify.rig.plant import (
     ACTUATOR_COUPLED,
@@ -543,3 +544,24 @@ def run_kernel(
         if status != STATUS_OK:
             return status, k, index
     return STATUS_OK, n_steps, -1
+
+
+def kernel_for(controller, friction):
+    """The compiled loop for these compiled arguments of controller and friction model.
+
+    Built-in kinds (their bundles): :func:`run_kernel`, cached on disk. A
+    plug-in friction model: the same loop compiled in this process, not
+    cached (``qualify.jit.uncached``; its step is found from its record's
+    type). A plug-in controller: the loop compiled with its step in place of
+    the built-in switch (``qualify.jit.rebound``), inlined like the built-in
+    ones (a call through a type dispatch that numba inlines doubled the
+    loop's compile time; one it does not inline cost 15 ns a step).
+    """
+    from qualify.control.dispatch import ControllerBundle, plugin_step
+    from qualify.rig.friction import FrictionBundle
+
+    if not isinstance(controller, ControllerBundle):
+        return rebound(run_kernel, torque_controller_step=plugin_step(controller))
+    if not isinstance(friction, FrictionBundle):
+        return uncached(run_kernel)
+    return run_kernel

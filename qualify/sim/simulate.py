@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
-from qualify.control.dispatch import ControllerBundle, controller_argument
+from qualify.control.dispatch import controller_argument
 from qualify.control.interface import TorqueController
 from qualify.control.servo import servo_constants
 from qualify.errors import ParameterError, SimulationDiverged
@@ -46,8 +46,8 @@ from qualify.sim.kernel import (
     STATUS_OUT_OF_BOUNDS,
     LoopInputs,
     LoopSettings,
+    kernel_for,
     kernel_workspace,
-    run_kernel,
 )
 from qualify.sim.measure import (
     N_NOISE,
@@ -289,11 +289,7 @@ def simulate(
         )
     friction = friction_argument(rig.friction)
     controller_record = controller_argument(controller, dt)
-    kernel = run_kernel
-    if not isinstance(friction, FrictionBundle) or not isinstance(
-        controller_record, ControllerBundle
-    ):
-        kernel = uncached(run_kernel)  # a plug-in kind: compiled in this process, not cached
+    kernel = kernel_for(controller_record, friction)  # cached, unless a plug-in
     status, k_stop, state_index = kernel(
         p,
         friction,
