@@ -554,8 +554,8 @@ def kernel_for(controller, friction):
     cached (``qualify.jit.uncached``; its step is found from its record's
     type). A plug-in controller: the loop compiled with its step in place of
     the built-in switch (``qualify.jit.rebound``), inlined like the built-in
-    ones (a call through a type dispatch that numba inlines doubled the
-    loop's compile time; one it does not inline cost 15 ns a step).
+    ones (a type dispatch that numba inlines made the first compile 40 %
+    longer; one it does not inline cost 15-18 ns a step).
     """
     from qualify.control.dispatch import ControllerBundle, plugin_step
     from qualify.rig.friction import FrictionBundle
