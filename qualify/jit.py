@@ -8,6 +8,7 @@ gained 4 % here, see docs/performance.md).
 
 from __future__ import annotations
 
+import types
 from collections.abc import Callable
 
 from numba import njit
@@ -16,12 +17,55 @@ from numba.extending import intrinsic
 
 
 def jit(function: Callable) -> Callable:
-    """Compile ``function`` with numba, cached across processes.
+    """Compile ``function`` with numba, cached across processes if it is qualify's own.
 
     Compiled callers inline it (numba IR inlining, so that reference counting
-    between caller and callee can be pruned).
+    between caller and callee can be pruned). Functions of other modules (a
+    plug-in kind's step, ``docs/extending.md``) are not cached on disk: they
+    are inlined into a loop compiled in the process (:func:`uncached`), and
+    their cache folders would only litter qualify's cache.
     """
-    return njit(cache=True, inline="always")(function)
+    own = function.__module__.split(".")[0] == "qualify"
+    return njit(cache=own, inline="always")(function)
+
+
+_UNCACHED: dict[Callable, Callable] = {}
+
+
+def uncached(function: Callable) -> Callable:
+    """The compiled ``function`` (made with :func:`jit`) again, without the on-disk cache.
+
+    For arguments whose types are defined outside qualify (a plug-in kind's
+    record, ``docs/extending.md``): numba's cache index names every argument
+    type it was compiled for, and unpickling it in a process that cannot
+    import that type's module would fail for every signature. The twin is
+    compiled once a process for each signature; what it calls is inlined as
+    usual.
+    """
+    twin = _UNCACHED.get(function)
+    if twin is None:
+        twin = _UNCACHED[function] = njit(function.py_func)
+    return twin
+
+
+_REBOUND: dict[tuple, Callable] = {}
+
+
+def rebound(function: Callable, **names: Callable) -> Callable:
+    """An uncached twin of the compiled ``function`` in which the global ``name`` means
+    another compiled function (inlined as usual): a plug-in's step where the source
+    calls the built-in one. Compiled once a process for each signature."""
+    key = (function, *sorted(names.items(), key=lambda item: item[0]))
+    twin = _REBOUND.get(key)
+    if twin is None:
+        source = function.py_func
+        scope = {**source.__globals__, **names}
+        copy = types.FunctionType(
+            source.__code__, scope, source.__name__, source.__defaults__, source.__closure__
+        )
+        copy.__qualname__ = source.__qualname__
+        twin = _REBOUND[key] = njit(copy)
+    return twin
 
 
 @intrinsic

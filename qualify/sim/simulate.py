@@ -14,11 +14,14 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
+from qualify.control.dispatch import controller_argument
 from qualify.control.interface import TorqueController
 from qualify.control.servo import servo_constants
 from qualify.errors import ParameterError, SimulationDiverged
+from qualify.jit import uncached
 from qualify.loads import LoadCalculator, LoadReference, load_reference
 from qualify.profiles import Profile
+from qualify.rig.friction import FrictionBundle, FrictionModel, friction_argument
 from qualify.rig.params import Rig
 from qualify.rig.plant import (
     ACTUATOR_COUPLED,
@@ -41,8 +44,10 @@ from qualify.sim.kernel import (
     STATUS_BAD_CONTROL,
     STATUS_OK,
     STATUS_OUT_OF_BOUNDS,
+    LoopInputs,
+    LoopSettings,
+    kernel_for,
     kernel_workspace,
-    run_kernel,
 )
 from qualify.sim.measure import (
     N_NOISE,
@@ -124,8 +129,12 @@ class SimulationResult:
         return self.control_period_s / self.substeps
 
 
-def spectral_radius(p: PlantConstants, mode: int) -> float:
-    """Largest |eigenvalue| [1/s] of the plant linearised at rest (central differences)."""
+def spectral_radius(p: PlantConstants, friction, mode: int) -> float:
+    """Largest |eigenvalue| [1/s] of the plant linearised at rest (central differences).
+
+    ``friction`` is the friction model's compiled argument.
+    """
+    rates = derivatives if isinstance(friction, FrictionBundle) else uncached(derivatives)
     n = 10  # the dynamic states; the energy integrals feed nothing back
     x0 = np.zeros(N_STATES)
     jac = np.zeros((n, n))
@@ -135,27 +144,36 @@ def spectral_radius(p: PlantConstants, mode: int) -> float:
         xp, xm = x0.copy(), x0.copy()
         xp[j] += eps
         xm[j] -= eps
-        derivatives(xp, 0.0, 0.0, mode, 0.0, 0.0, p, d_plus)
-        derivatives(xm, 0.0, 0.0, mode, 0.0, 0.0, p, d_minus)
+        rates(xp, 0.0, 0.0, mode, 0.0, 0.0, p, friction, d_plus)
+        rates(xm, 0.0, 0.0, mode, 0.0, 0.0, p, friction, d_minus)
         jac[:, j] = (d_plus[:n] - d_minus[:n]) / (2 * eps)
     return float(np.max(np.abs(np.linalg.eigvals(jac))))
 
 
-def choose_substeps(p: PlantConstants, mode: int, dt: float, max_speed_rad_s: float) -> int:
+def choose_substeps(
+    p: PlantConstants,
+    friction: FrictionModel,
+    mode: int,
+    dt: float,
+    max_speed_rad_s: float,
+) -> int:
     """RK4 substeps per control period so that h times the fastest mode stays <= 1.
 
     The fastest mode is the larger of the linearised plant's spectral radius
-    and the LuGre bristle mode sigma0 |v| / F_c at the largest possible speed.
+    and the friction model's own fastest mode at the largest possible speed
+    (LuGre: the bristle mode sigma0 |v| / F_c).
     """
-    rho = spectral_radius(p, mode)
-    if p.friction_on:
-        rho = max(rho, p.sigma0 * max_speed_rad_s / p.F_c)
+    rho = spectral_radius(p, friction_argument(friction), mode)
+    if friction.enabled:
+        rho = max(rho, friction.fastest_mode_1_per_s(max_speed_rad_s))
     return max(1, math.ceil(rho * dt / RK4_STEP_RADIUS))
 
 
-def check_substeps(p: PlantConstants, mode: int, dt: float, substeps: int) -> None:
+def check_substeps(
+    p: PlantConstants, friction: FrictionModel, mode: int, dt: float, substeps: int
+) -> None:
     """Reject a substep count that puts the linearised plant outside RK4's stability region."""
-    rho = spectral_radius(p, mode)
+    rho = spectral_radius(p, friction_argument(friction), mode)
     needed = math.ceil(rho * dt / RK4_STABILITY_RADIUS)
     if substeps < max(1, needed):
         raise ParameterError(
@@ -240,10 +258,10 @@ def simulate(
         coarse_speed = _sampled("profile rate", command[1], n_steps)
         max_speed += float(np.max(np.abs(coarse_speed)))
     if options.substeps is None:
-        n_sub = choose_substeps(p, mode, dt, max_speed)
+        n_sub = choose_substeps(p, rig.friction, mode, dt, max_speed)
     else:
         n_sub = options.substeps
-        check_substeps(p, mode, dt, n_sub)
+        check_substeps(p, rig.friction, mode, dt, n_sub)
     if mode == ACTUATOR_PRESCRIBED:
         stage_t = np.arange(2 * n_steps * n_sub + 1) * (dt / (2 * n_sub))
         angle, speed, _ = profile.command(stage_t)
@@ -259,23 +277,35 @@ def simulate(
     # every element is written by the kernel before it is read (a diverged run raises instead)
     out = np.empty((N_SIGNALS + len(controller.diagnostics), n_steps))
     controller_state = controller.initial_state()
-    status, k_stop, state_index = run_kernel(
+    if not (
+        isinstance(controller_state, np.ndarray)
+        and controller_state.dtype == np.float64
+        and controller_state.ndim == 1
+        and controller_state.flags.c_contiguous
+    ):
+        raise ParameterError(
+            f"controller {type(controller).__name__}: initial_state() must return a 1-D "
+            f"float64 array, got {controller_state!r:.60}"
+        )
+    friction = friction_argument(rig.friction)
+    controller_record = controller_argument(controller, dt)
+    kernel = kernel_for(controller_record, friction)  # cached, unless a plug-in
+    status, k_stop, state_index = kernel(
         p,
+        friction,
         sensor_constants(rig, dt),
         servo_constants(rig.actuator),
-        controller.kind,
-        controller.parameters(dt),
+        controller_record,
+        LoopSettings(mode=mode, dt=dt, n_sub=n_sub, servo_every=servo_every),
+        LoopInputs(
+            theta_cmd=theta_cmd,
+            reference_base=reference.base,
+            reference_gain=reference.gain,
+            prescribed_angle=prescribed_angle,
+            prescribed_speed=prescribed_speed,
+            noise=noise,
+        ),
         controller_state,
-        mode,
-        dt,
-        n_sub,
-        servo_every,
-        theta_cmd,
-        reference.base,
-        reference.gain,
-        prescribed_angle,
-        prescribed_speed,
-        noise,
         x,
         out,
         kernel_workspace(len(controller.diagnostics), rig.timing.computation_delay_samples),
