@@ -334,7 +334,9 @@ def test_the_campaign_file_is_whole_when_merged_files_are_let_go_from_the_cache(
     whether the runs' files reach the filter by sendfile (Linux) or read and write."""
     monkeypatch.setattr(campaign_recording, "ZERO_COPY", zero_copy)
     monkeypatch.setattr(campaign_recording, "DROP_BEHIND", 2)
-    monkeypatch.setattr(campaign_recording, "RELEASE_BYTES", 1 << 16)  # many releases in a small file
+    monkeypatch.setattr(
+        campaign_recording, "RELEASE_BYTES", 1 << 16
+    )  # many releases in a small file
     run = json.loads((campaign_folder / "results.json").read_text())["runs"][0]
     run_dir = campaign_folder / "runs" / run["id"]
     signals = pd.read_parquet(run_dir / "signals.parquet")
