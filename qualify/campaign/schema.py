@@ -54,6 +54,9 @@ ADAPTERS = {  # validate one part of a run specification (expand and the workers
 MetricName = Literal[tuple(METRICS)]  # type: ignore[valid-type]
 PARAMETER_ROOTS = ("rig", "controller", "load", "profile", "torque_reference")
 SELECTOR_AXES = {"profile": "profiles", "load": "loads", "controller": "controllers"}
+# A mapping keyed by Identifier: pydantic's JSON Schema gives the name pattern as
+# patternProperties, which alone lets any other key through with any value; say it does not.
+NAMES_ONLY = {"additionalProperties": False}
 
 
 class CampaignInfo(StrictModel):
@@ -267,16 +270,22 @@ class Campaign(StrictModel):
         default_factory=ExecutionSpec, description="Local processes or a Dask cluster."
     )
     profiles: dict[Identifier, ProfileSpec] = Field(
-        default_factory=dict, description="Named flight profiles (selected by the matrix)."
+        default_factory=dict,
+        description="Named flight profiles (selected by the matrix).",
+        json_schema_extra=NAMES_ONLY,
     )
     loads: dict[Identifier, LoadSpec] = Field(
-        default_factory=dict, description="Named load calculators (selected by the matrix)."
+        default_factory=dict,
+        description="Named load calculators (selected by the matrix).",
+        json_schema_extra=NAMES_ONLY,
     )
     torque_reference: SineTorqueReference | None = Field(
         None, description="A direct sinusoidal torque reference instead of a load."
     )
     controllers: dict[Identifier, ControllerSpec] = Field(
-        min_length=1, description="Named torque controllers (selected by the matrix)."
+        min_length=1,
+        description="Named torque controllers (selected by the matrix).",
+        json_schema_extra=NAMES_ONLY,
     )
     criteria: list[CriterionSpec] = Field(
         min_length=1, description="The requirements every run is judged against."
