@@ -107,6 +107,24 @@ CASES = [
         _text(RECORDED_CAMPAIGN.replace("gradient_Nm_per_deg: 5", "gradient_Nm_per_deg: true")),
         r"c\.yaml:4: loads\.spring: gradient_Nm_per_deg: expected a number, got true",
     ),
+    (  # found by the fuzzer: the key went raw into the field path and split the line
+        "newline-and-escape-in-a-key",
+        _text(RECORDED_CAMPAIGN + '"a\\nb\\x1b[31m": 0\n', log_csv=LOG),
+        r"c\.yaml:7: a\\nb\\x1b\[31m: unknown key 'a\\nb\\x1b\[31m'$",
+    ),
+    (  # found by the fuzzer: U+0085 (NEL) is a line break to Python and some terminals
+        "next-line-in-a-matrix-axis",
+        _text(RECORDED_CAMPAIGN + 'matrix: {"rig.\\x85": [1]}\n', log_csv=LOG),
+        r"c\.yaml:7: matrix\.rig\.\\x85: no parameter",
+    ),
+    (  # found by the fuzzer: no field in the message
+        "no-duration-and-no-profile",
+        _text(
+            "campaign: {name: x}\nactuator: locked\ncontrollers: {ol: {type: open_loop}}\n"
+            "criteria: [{id: C, metric: control_effort_rms_V, limit: 5}]\n"
+        ),
+        r"c\.yaml:1: simulation\.duration_s: required key missing \(no profile gives",
+    ),
     (
         "rig-file-that-is-not-a-rig",
         _text(RECORDED_CAMPAIGN + "rig: {from: passwd}\n", log_csv=LOG, passwd=SECRET),

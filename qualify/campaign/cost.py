@@ -73,7 +73,10 @@ def _longest_duration(loaded: LoadedCampaign) -> float:
     names = c.matrix.get("profile", list(c.profiles))
     durations = [c.profiles[name].duration_s for name in names]
     if not durations:  # the schema requires a duration or a profile; say so if not
-        raise CampaignError(f"{loaded.locate('simulation')}: expected simulation.duration_s")
+        raise CampaignError(
+            f"{loaded.locate('simulation')}: simulation.duration_s: required key missing "
+            "(no profile gives the runs a length)"
+        )
     return max(durations)
 
 

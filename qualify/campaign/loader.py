@@ -32,7 +32,22 @@ from qualify.sinks.files import sha256_of
 
 
 class CampaignError(QualifyError):
-    """A campaign file is malformed or names something that does not exist."""
+    """A campaign file is malformed or names something that does not exist.
+
+    One line per problem (``CampaignError(*lines)``); whatever a line quotes from the file (a
+    key, a path) is shown with its control and separator characters escaped, so a key holding
+    a newline or a terminal escape cannot split the line or reach the terminal.
+    """
+
+    def __init__(self, *lines: str) -> None:
+        super().__init__("\n".join(printable(line) for line in lines))
+
+
+def printable(text: str) -> str:
+    """``text`` with every character that is not printable escaped (``\\n``, ``\\x1b``, ...)."""
+    if text.isprintable():
+        return text
+    return "".join(c if c.isprintable() else c.encode("unicode_escape").decode() for c in text)
 
 
 @dataclass(frozen=True)
@@ -226,7 +241,7 @@ def _with_input(message: str, err: dict[str, Any]) -> str:
     return message
 
 
-def _validation_message(exc: ValidationError, path: Path, document: Any) -> str:
+def _validation_message(exc: ValidationError, path: Path, document: Any) -> list[str]:
     lines = []
     for err in exc.errors():
         loc = tuple(err["loc"])
@@ -239,7 +254,7 @@ def _validation_message(exc: ValidationError, path: Path, document: Any) -> str:
                 loc = tuple(_split_path(where))
         prefix = f"{path}:{_line_of(document, list(loc))}: "
         lines.append(prefix + (f"{where}: {text}" if where else text))
-    return "\n".join(dict.fromkeys(lines))
+    return list(dict.fromkeys(lines))
 
 
 def _resolve_paths(campaign: Campaign, base: Path) -> Campaign:
@@ -290,7 +305,7 @@ def _rig_of(campaign: Campaign, path: Path, document: Any) -> Rig:
         try:
             rig = Rig.model_validate(rig_document or {})
         except ValidationError as exc:
-            raise CampaignError(_rig_message(exc, rig_path, rig_document)) from None
+            raise CampaignError(*_rig_message(exc, rig_path, rig_document)) from None
     for dotted, value in campaign.rig.set.items():
         try:
             rig = rig.with_overrides({dotted: value})
@@ -300,7 +315,7 @@ def _rig_of(campaign: Campaign, path: Path, document: Any) -> Rig:
     return rig
 
 
-def _rig_message(exc: ValidationError, path: Path, document: Any) -> str:
+def _rig_message(exc: ValidationError, path: Path, document: Any) -> list[str]:
     lines = []
     for err in exc.errors():
         loc = tuple(err["loc"])
@@ -308,7 +323,7 @@ def _rig_message(exc: ValidationError, path: Path, document: Any) -> str:
             f"{path}:{_line_of(document, list(loc))}: {_format_loc(loc, document)}: "
             f"{_describe_rig(err, loc)}"
         )
-    return "\n".join(lines)
+    return lines
 
 
 def _describe_rig(err: dict[str, Any], loc: tuple[Any, ...]) -> str:
@@ -336,7 +351,7 @@ def load_campaign(path: Path) -> LoadedCampaign:
     try:
         campaign = Campaign.model_validate(document)
     except ValidationError as exc:
-        raise CampaignError(_validation_message(exc, path, document)) from None
+        raise CampaignError(*_validation_message(exc, path, document)) from None
     campaign = _resolve_paths(campaign, path.resolve().parent)
     for name, profile in campaign.profiles.items():
         if isinstance(profile, RecordedProfile):
