@@ -120,6 +120,12 @@ CASES = [
         "profile: [sine, square]",
         r":18: matrix\.profile: no profile named 'square'",
     ),
+    (  # found by the fuzzer: a TypeError (unhashable) from the schema's check
+        "matrix-name-that-is-a-mapping",
+        "profile: [sine]",
+        "profile: [{sine: 1}]",
+        r":18: matrix\.profile: expected names of profiles, got \{'sine': 1\}",
+    ),
     (
         "matrix-bad-path",
         "profile: [sine]",

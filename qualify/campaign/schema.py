@@ -18,6 +18,7 @@ from qualify.campaign.quantities import QuantityError, to_unit
 from qualify.control import AdaptiveFuzzySlidingMode, OpenLoop, PidFeedforward, SlidingMode
 from qualify.evaluate.criteria import METRICS
 from qualify.fields import Finite, NonNegative, Positive, StrictModel
+from qualify.io.tables import cell_text
 from qualify.loads import HingeMomentLoad, ProportionalLoad
 from qualify.profiles import (
     ChirpProfile,
@@ -311,6 +312,10 @@ class Campaign(StrictModel):
             raise ValueError(f"actuator {self.actuator!r} and loads need at least one profile")
         for axis, group in SELECTOR_AXES.items():
             for name in self.matrix.get(axis, []):
+                if not isinstance(name, str):  # a mapping or a list is no name (nor hashable)
+                    raise ValueError(
+                        f"matrix.{axis}: expected names of {group}, got {cell_text(name)}"
+                    )
                 if name not in getattr(self, group):
                     known = ", ".join(getattr(self, group)) or "none"
                     raise ValueError(f"matrix.{axis}: no {axis} named {name!r} (defined: {known})")
