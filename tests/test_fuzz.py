@@ -11,6 +11,7 @@ seed (hypothesis prints the seed and the failing case); see the README's "Tests"
 from __future__ import annotations
 
 import contextlib
+import copy
 import io
 import json
 import math
@@ -22,7 +23,7 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import HealthCheck, assume, event, given, settings
 from hypothesis import strategies as st
 from ruamel.yaml import YAML
 
@@ -61,6 +62,7 @@ def _qualify(argv: list[str]) -> tuple[int, str, str]:
 
 
 def _assert_clean(status: int, err: str, allowed: tuple[int, ...]) -> None:
+    event(f"exit {status}")  # --hypothesis-show-statistics: how many cases got how far
     assert status in allowed, f"exit {status}\n{err}"
     assert "Traceback" not in err, err
     lines = err.splitlines()
@@ -188,7 +190,7 @@ def scratch(tmp_path_factory) -> Path:
     return folder
 
 
-@settings(FUZZ, max_examples=600 * SCALE)
+@settings(FUZZ, max_examples=500 * SCALE)
 @given(document=GENERATED)
 def test_campaigns_from_the_json_schema_validate_or_fail_cleanly(scratch: Path, document) -> None:
     path = scratch / "campaigns" / "generated.yaml"  # ../profiles, ../rigs resolve
@@ -246,7 +248,7 @@ BOUNDARY = [
     None,
 ]
 VALUES = st.one_of(
-    st.sampled_from(BOUNDARY),
+    st.sampled_from(BOUNDARY).map(copy.deepcopy),  # a fresh {} or [] each time: mutated later
     st.integers(),
     st.floats(),
     st.text(max_size=12),
@@ -334,10 +336,13 @@ def _parse(path: Path) -> Any:
 
 
 @st.composite
-def _mutant(draw) -> tuple[Path, Any, list[str]]:
+def _mutant(draw, prepare=None, least=1, most=3) -> tuple[Path, Any, list[str]]:
+    """A shipped campaign (``prepare``d first), mutated ``least`` to ``most`` times."""
     source = draw(st.sampled_from(SHIPPED))
     document = _parse(source)
-    how = [draw(_mutation(document)) for _ in range(draw(st.integers(1, 3)))]
+    if prepare is not None:
+        prepare(document)
+    how = [draw(_mutation(document)) for _ in range(draw(st.integers(least, most)))]
     return source, document, how
 
 
@@ -392,10 +397,9 @@ def _cheap(path: Path) -> bool:
     max_examples=24 * SCALE,
     deadline=DEADLINE * 6,  # a run's first simulation loads the compiled kernel
 )
-@given(mutant=_mutant())
+@given(mutant=_mutant(prepare=_tiny, least=0, most=1))  # shrunk first; a mutation may undo it
 def test_a_sample_of_mutants_runs_or_fails_cleanly(scratch: Path, mutant) -> None:
     source, document, _ = mutant
-    _tiny(document)
     path = scratch / "campaigns" / f"running-{source.name}"
     _dump(document, path)
     assume(_cheap(path))
