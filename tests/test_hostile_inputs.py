@@ -117,6 +117,11 @@ CASES = [
         _text(RECORDED_CAMPAIGN + 'matrix: {"rig.\\x85": [1]}\n', log_csv=LOG),
         r"c\.yaml:7: matrix\.rig\.\\x85: no parameter",
     ),
+    (  # a newline in a matrix axis that reaches the expansion: still one line
+        "newline-in-a-matrix-parameter-path",
+        _text(RECORDED_CAMPAIGN + 'matrix: {"rig.a\\nb": [1]}\n', log_csv=LOG),
+        r"c\.yaml:7: matrix\.rig\.a\\nb: no parameter 'a\\nb'",
+    ),
     (  # found by the fuzzer: no field in the message
         "no-duration-and-no-profile",
         _text(

@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 from pydantic import TypeAdapter, ValidationError
 
-from qualify.campaign.loader import CampaignError, LoadedCampaign
+from qualify.campaign.loader import CampaignError, LoadedCampaign, printable
 from qualify.campaign.schema import (
     ADAPTERS,
     SELECTOR_AXES,
@@ -171,31 +171,30 @@ def _apply(data: dict[str, Any], path: str, value: Any, prefix: str, base: Path)
 
     ``prefix`` starts every error message, e.g. ``campaigns/x.yaml:12: matrix.``.
     """
+    prefix = prefix + printable(path)  # a key may hold a newline: it must not split the line
     root, *rest = path.split(".")
     if not rest:
-        raise CampaignError(f"{prefix}{path}: expected a path to a parameter inside {root}")
+        raise CampaignError(f"{prefix}: expected a path to a parameter inside {root}")
     if root == "rig":
         try:
             rig = Rig.model_validate(data["rig"]).with_overrides({".".join(rest): value})
         except ParameterError as exc:
-            raise CampaignError(f"{prefix}{path}: {override_problem(exc)}") from None
+            raise CampaignError(f"{prefix}: {override_problem(exc)}") from None
         data["rig"] = rig.model_dump(mode="json")
         return
     if data.get(root) is None:
-        raise CampaignError(f"{prefix}{path}: this campaign has no {root}")
+        raise CampaignError(f"{prefix}: this campaign has no {root}")
     tree = json.loads(json.dumps(data[root], default=str))
     try:
         _set_dotted(tree, rest, value)
     except KeyError as missing:
-        raise CampaignError(
-            f"{prefix}{path}: no parameter {missing.args[0]!r} in the {root}"
-        ) from None
+        raise CampaignError(f"{prefix}: no parameter {missing.args[0]!r} in the {root}") from None
     try:
         model = _ADAPTERS[root].validate_python(tree)
     except ValidationError as exc:
         problem = exc.errors()[0]["msg"].removeprefix("Value error, ")
-        raise CampaignError(f"{prefix}{path}: {problem} (got {cell_text(value)})") from None
-    data[root] = _files_resolved(model, base, f"{prefix}{path}").model_dump(mode="json")
+        raise CampaignError(f"{prefix}: {problem} (got {cell_text(value)})") from None
+    data[root] = _files_resolved(model, base, f"{prefix}").model_dump(mode="json")
 
 
 def _nominal(data: dict[str, Any], path: str) -> float:
@@ -300,7 +299,7 @@ def expand(loaded: LoadedCampaign) -> list[RunSpec]:
                         nominal = _nominal(run, path)
                     except (KeyError, TypeError):
                         raise CampaignError(
-                            f"{where}{path}: expected a numeric parameter"
+                            f"{where}{printable(path)}: expected a numeric parameter"
                         ) from None
                     value = _draw(c.monte_carlo.dispersions[path], nominal, rng)
                     _apply(run, path, value, where, base_folder)

@@ -34,12 +34,15 @@ from qualify.sinks.files import sha256_of
 class CampaignError(QualifyError):
     """A campaign file is malformed or names something that does not exist.
 
-    One line per problem (``CampaignError(*lines)``); whatever a line quotes from the file (a
-    key, a path) is shown with its control and separator characters escaped, so a key holding
-    a newline or a terminal escape cannot split the line or reach the terminal.
+    ``CampaignError(lines=[...])``, one line per problem: whatever a line quotes from the file
+    (a key, a path) is shown with its control and separator characters escaped, newlines too,
+    so a key holding a newline or a terminal escape cannot split the line or reach the
+    terminal. A message given as one string keeps its own line breaks and escapes the rest.
     """
 
-    def __init__(self, *lines: str) -> None:
+    def __init__(self, message: str = "", *, lines: list[str] | None = None) -> None:
+        if lines is None:
+            lines = message.split("\n")
         super().__init__("\n".join(printable(line) for line in lines))
 
 
@@ -305,13 +308,15 @@ def _rig_of(campaign: Campaign, path: Path, document: Any) -> Rig:
         try:
             rig = Rig.model_validate(rig_document or {})
         except ValidationError as exc:
-            raise CampaignError(*_rig_message(exc, rig_path, rig_document)) from None
+            raise CampaignError(lines=_rig_message(exc, rig_path, rig_document)) from None
     for dotted, value in campaign.rig.set.items():
         try:
             rig = rig.with_overrides({dotted: value})
         except ParameterError as exc:
             where = f"{path}:{_line_of(document, ['rig', 'set', dotted])}"
-            raise CampaignError(f"{where}: rig.set.{dotted}: {override_problem(exc)}") from None
+            raise CampaignError(
+                f"{where}: rig.set.{printable(dotted)}: {override_problem(exc)}"
+            ) from None
     return rig
 
 
@@ -351,7 +356,7 @@ def load_campaign(path: Path) -> LoadedCampaign:
     try:
         campaign = Campaign.model_validate(document)
     except ValidationError as exc:
-        raise CampaignError(*_validation_message(exc, path, document)) from None
+        raise CampaignError(lines=_validation_message(exc, path, document)) from None
     campaign = _resolve_paths(campaign, path.resolve().parent)
     for name, profile in campaign.profiles.items():
         if isinstance(profile, RecordedProfile):
