@@ -32,7 +32,25 @@ from qualify.sinks.files import sha256_of
 
 
 class CampaignError(QualifyError):
-    """A campaign file is malformed or names something that does not exist."""
+    """A campaign file is malformed or names something that does not exist.
+
+    ``CampaignError(lines=[...])``, one line per problem: whatever a line quotes from the file
+    (a key, a path) is shown with its control and separator characters escaped, newlines too,
+    so a key holding a newline or a terminal escape cannot split the line or reach the
+    terminal. A message given as one string keeps its own line breaks and escapes the rest.
+    """
+
+    def __init__(self, message: str = "", *, lines: list[str] | None = None) -> None:
+        if lines is None:
+            lines = message.split("\n")
+        super().__init__("\n".join(printable(line) for line in lines))
+
+
+def printable(text: str) -> str:
+    """``text`` with every character that is not printable escaped (``\\n``, ``\\x1b``, ...)."""
+    if text.isprintable():
+        return text
+    return "".join(c if c.isprintable() else c.encode("unicode_escape").decode() for c in text)
 
 
 @dataclass(frozen=True)
@@ -231,7 +249,7 @@ def _with_input(message: str, err: dict[str, Any]) -> str:
     return message
 
 
-def _validation_message(exc: ValidationError, path: Path, document: Any) -> str:
+def _validation_message(exc: ValidationError, path: Path, document: Any) -> list[str]:
     lines = []
     for err in exc.errors():
         loc = tuple(err["loc"])
@@ -244,7 +262,7 @@ def _validation_message(exc: ValidationError, path: Path, document: Any) -> str:
                 loc = tuple(_split_path(where))
         prefix = f"{path}:{_line_of(document, list(loc))}: "
         lines.append(prefix + (f"{where}: {text}" if where else text))
-    return "\n".join(dict.fromkeys(lines))
+    return list(dict.fromkeys(lines))
 
 
 def _resolve_paths(campaign: Campaign, base: Path) -> Campaign:
@@ -295,17 +313,19 @@ def _rig_of(campaign: Campaign, path: Path, document: Any) -> Rig:
         try:
             rig = Rig.model_validate(rig_document or {})
         except ValidationError as exc:
-            raise CampaignError(_rig_message(exc, rig_path, rig_document)) from None
+            raise CampaignError(lines=_rig_message(exc, rig_path, rig_document)) from None
     for dotted, value in campaign.rig.set.items():
         try:
             rig = rig.with_overrides({dotted: value})
         except ParameterError as exc:
             where = f"{path}:{_line_of(document, ['rig', 'set', dotted])}"
-            raise CampaignError(f"{where}: rig.set.{dotted}: {override_problem(exc)}") from None
+            raise CampaignError(
+                f"{where}: rig.set.{printable(dotted)}: {override_problem(exc)}"
+            ) from None
     return rig
 
 
-def _rig_message(exc: ValidationError, path: Path, document: Any) -> str:
+def _rig_message(exc: ValidationError, path: Path, document: Any) -> list[str]:
     lines = []
     for err in exc.errors():
         loc = tuple(err["loc"])
@@ -313,7 +333,7 @@ def _rig_message(exc: ValidationError, path: Path, document: Any) -> str:
             f"{path}:{_line_of(document, list(loc))}: {_format_loc(loc, document)}: "
             f"{_describe_rig(err, loc)}"
         )
-    return "\n".join(lines)
+    return lines
 
 
 def _describe_rig(err: dict[str, Any], loc: tuple[Any, ...]) -> str:
@@ -354,7 +374,7 @@ def load_campaign(path: Path, confine: bool = False) -> LoadedCampaign:
     try:
         campaign = Campaign.model_validate(document)
     except ValidationError as exc:
-        raise CampaignError(_validation_message(exc, path, document)) from None
+        raise CampaignError(lines=_validation_message(exc, path, document)) from None
     campaign = _resolve_paths(campaign, path.resolve().parent)
     root = path.resolve().parent if confine else None
     if campaign.rig.from_file is not None:

@@ -18,6 +18,7 @@ from qualify.campaign.quantities import QuantityError, to_unit
 from qualify.control import AdaptiveFuzzySlidingMode, OpenLoop, PidFeedforward, SlidingMode
 from qualify.evaluate.criteria import METRICS
 from qualify.fields import Finite, NonNegative, Positive, StrictModel
+from qualify.io.tables import cell_text
 from qualify.loads import HingeMomentLoad, ProportionalLoad
 from qualify.profiles import (
     ChirpProfile,
@@ -54,6 +55,9 @@ ADAPTERS = {  # validate one part of a run specification (expand and the workers
 MetricName = Literal[tuple(METRICS)]  # type: ignore[valid-type]
 PARAMETER_ROOTS = ("rig", "controller", "load", "profile", "torque_reference")
 SELECTOR_AXES = {"profile": "profiles", "load": "loads", "controller": "controllers"}
+# A mapping keyed by Identifier: pydantic's JSON Schema gives the name pattern as
+# patternProperties, which alone lets any other key through with any value; say it does not.
+NAMES_ONLY = {"additionalProperties": False}
 
 
 class CampaignInfo(StrictModel):
@@ -267,16 +271,22 @@ class Campaign(StrictModel):
         default_factory=ExecutionSpec, description="Local processes or a Dask cluster."
     )
     profiles: dict[Identifier, ProfileSpec] = Field(
-        default_factory=dict, description="Named flight profiles (selected by the matrix)."
+        default_factory=dict,
+        description="Named flight profiles (selected by the matrix).",
+        json_schema_extra=NAMES_ONLY,
     )
     loads: dict[Identifier, LoadSpec] = Field(
-        default_factory=dict, description="Named load calculators (selected by the matrix)."
+        default_factory=dict,
+        description="Named load calculators (selected by the matrix).",
+        json_schema_extra=NAMES_ONLY,
     )
     torque_reference: SineTorqueReference | None = Field(
         None, description="A direct sinusoidal torque reference instead of a load."
     )
     controllers: dict[Identifier, ControllerSpec] = Field(
-        min_length=1, description="Named torque controllers (selected by the matrix)."
+        min_length=1,
+        description="Named torque controllers (selected by the matrix).",
+        json_schema_extra=NAMES_ONLY,
     )
     criteria: list[CriterionSpec] = Field(
         min_length=1, description="The requirements every run is judged against."
@@ -302,6 +312,10 @@ class Campaign(StrictModel):
             raise ValueError(f"actuator {self.actuator!r} and loads need at least one profile")
         for axis, group in SELECTOR_AXES.items():
             for name in self.matrix.get(axis, []):
+                if not isinstance(name, str):  # a mapping or a list is no name (nor hashable)
+                    raise ValueError(
+                        f"matrix.{axis}: expected names of {group}, got {cell_text(name)}"
+                    )
                 if name not in getattr(self, group):
                     known = ", ".join(getattr(self, group)) or "none"
                     raise ValueError(f"matrix.{axis}: no {axis} named {name!r} (defined: {known})")
