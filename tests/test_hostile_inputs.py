@@ -132,6 +132,15 @@ CASES = [
         r"c\.yaml:1: simulation\.duration_s: required key missing \(no profile gives",
     ),
     (
+        "typo-in-a-rig-files-friction",
+        _text(
+            RECORDED_CAMPAIGN + "rig: {from: rig.yaml}\n",
+            log_csv=LOG,
+            rig_yaml="friction: {coulomb_nm: 2}\n",
+        ),
+        r"rig\.yaml:1: friction\.coulomb_nm: unknown key .*did you mean 'coulomb_Nm'",
+    ),
+    (
         "rig-file-that-is-not-a-rig",
         _text(RECORDED_CAMPAIGN + "rig: {from: passwd}\n", log_csv=LOG, passwd=SECRET),
         r"passwd:1: expected a mapping of rig parameters .*got text$",

@@ -336,16 +336,20 @@ def _rig_message(exc: ValidationError, path: Path, document: Any) -> list[str]:
     return lines
 
 
+def _models_of(annotation: Any) -> list[type[BaseModel]]:
+    """The models a field's type names: itself, or each member of a union (friction)."""
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return [annotation]
+    return [m for arg in typing.get_args(annotation) for m in _models_of(arg)]
+
+
 def _describe_rig(err: dict[str, Any], loc: tuple[Any, ...]) -> str:
     if err["type"] == "extra_forbidden":
         annotation: Any = Rig
         for key in loc[:-1]:
-            annotation = (
-                annotation.model_fields[key].annotation
-                if key in getattr(annotation, "model_fields", {})
-                else None
-            )
-        names = list(getattr(annotation, "model_fields", {}))
+            fields = {k: f for m in _models_of(annotation) for k, f in m.model_fields.items()}
+            annotation = fields[key].annotation if key in fields else None
+        names = [name for model in _models_of(annotation) for name in model.model_fields]
         close = difflib.get_close_matches(str(loc[-1]), names, n=1, cutoff=0.6)
         hint = f" (did you mean {close[0]!r}?)" if close else ""
         return f"unknown key {loc[-1]!r}{hint}"
