@@ -14,8 +14,8 @@ import pytest
 import xmlschema
 
 from qualify.cli import main
+from qualify.io.files import file_entry, sha256_of
 from qualify.sim.signals import SIGNAL_NAMES
-from qualify.sinks.files import file_entry, sha256_of
 from qualify.sinks.junit import class_part, write_junit
 from qualify.sinks.parquet import FORMAT_VERSION, read_metadata, read_run_signals
 from scripts.junit_schema import SCHEMA as SCHEMA_FILE

@@ -35,12 +35,12 @@ from qualify.campaign.schema import (
     SineTorqueReference,
 )
 from qualify.errors import ParameterError, QualifyError
+from qualify.io.files import file_entry, sha256_of
 from qualify.io.tables import cell_text
 from qualify.loads import HingeTable
 from qualify.profiles import RecordedProfile
 from qualify.rig import Rig
 from qualify.rig.params import override_problem
-from qualify.sinks.files import file_entry, sha256_of
 
 _ADAPTERS = {**ADAPTERS, "torque_reference": TypeAdapter(SineTorqueReference)}
 

@@ -23,12 +23,12 @@ from ruamel.yaml.error import MarkedYAMLError
 
 from qualify.campaign.schema import Campaign
 from qualify.errors import ParameterError, QualifyError
+from qualify.io.files import sha256_of
 from qualify.io.tables import cell_text
 from qualify.loads import HingeTable
 from qualify.profiles import RecordedProfile
 from qualify.rig import Rig
 from qualify.rig.params import override_problem
-from qualify.sinks.files import sha256_of
 
 
 class CampaignError(QualifyError):

@@ -1,2 +1,2 @@
-"""Reading input files: one place for what every reader must get right (clear errors that
-name the file and never echo its contents)."""
+"""Files at the edges, shared by campaign, run and sinks: atomic writes, strict JSON,
+SHA-256 (files.py), and input tables read with clear errors (tables.py)."""

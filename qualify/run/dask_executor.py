@@ -21,8 +21,8 @@ from typing import Any
 
 from qualify.campaign.expand import input_files
 from qualify.errors import QualifyError
+from qualify.io.files import sha256_of, write_json
 from qualify.run.worker import RESULT_FILE, error_record, execute_run
-from qualify.sinks.files import sha256_of, write_json
 from qualify.sinks.recording import RecordingOptions
 
 SCHEDULER_ENV = "QUALIFY_DASK_SCHEDULER"

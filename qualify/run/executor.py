@@ -28,13 +28,13 @@ from qualify.control import OpenLoop
 from qualify.errors import OutputError
 from qualify.evaluate.criteria import ERROR, FAIL, PASS, verdicts_hold
 from qualify.evaluate.statistics import campaign_verdict, criterion_statistics
+from qualify.io.files import matches_entry, read_json
 from qualify.processes import worker_pool
 from qualify.rig import Rig
 from qualify.run.lock import folder_lock
 from qualify.run.worker import RESULT_FILE, RUN_FILES, execute_run
 from qualify.sim import Scenario, simulate
 from qualify.sinks.campaign_recording import CampaignRecording
-from qualify.sinks.files import matches_entry, read_json
 from qualify.sinks.junit import write_junit
 from qualify.sinks.layout import RECORDING_FILE, layout_file
 from qualify.sinks.parquet import SIGNALS_FILE, is_current

@@ -31,6 +31,7 @@ from qualify.campaign.loader import CampaignError, LoadedCampaign, load_campaign
 from qualify.control import OpenLoop
 from qualify.errors import OutputError
 from qualify.evaluate.criteria import worst_verdict
+from qualify.io.files import matches_entry, write_json
 from qualify.processes import worker_pool
 from qualify.run.executor import campaign_document, configuration_of, warm_up
 from qualify.run.lock import folder_lock
@@ -43,7 +44,6 @@ from qualify.run.worker import (
     judge,
 )
 from qualify.sim import simulate
-from qualify.sinks.files import matches_entry, write_json
 from qualify.sinks.junit import write_junit
 from qualify.sinks.report import render_campaign_report
 from qualify.sinks.results import now_utc, read_results, write_results

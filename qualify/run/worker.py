@@ -32,6 +32,7 @@ from qualify.evaluate.criteria import (
     window,
     worst_verdict,
 )
+from qualify.io.files import file_entry, write_json
 from qualify.rig import Rig
 from qualify.rig.analysis import (
     amplifier_response,
@@ -41,7 +42,6 @@ from qualify.rig.analysis import (
 )
 from qualify.sim import Scenario, SimOptions, simulate
 from qualify.sim.simulate import TorqueReference
-from qualify.sinks.files import file_entry, write_json
 from qualify.sinks.layout import RECORDING_FILE
 from qualify.sinks.parquet import (
     BASELINE_FILE,

@@ -29,7 +29,7 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 from typing import Any
 
-from qualify.sinks.files import atomic_write
+from qualify.io.files import atomic_write
 
 YIELD_CLASS = "yield"
 

@@ -25,8 +25,8 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 
 from qualify import __version__
+from qualify.io.files import atomic_write
 from qualify.sim.signals import SIGNALS
-from qualify.sinks.files import atomic_write
 
 SIGNALS_FILE = "signals.parquet"
 CONTROLLER_FILE = "controller.parquet"

@@ -40,6 +40,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 import rerun_bindings
 
+from qualify.io.files import atomic_path
 from qualify.jit import jit
 from qualify.sinks.decimation import mark_extremes
 from qualify.units import DEG_PER_RAD
@@ -311,22 +312,19 @@ def write_run_recording(
     file (:func:`write_blueprint`), which the viewer applies to every recording
     of the same application id opened with it.
     """
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.unlink(missing_ok=True)
     rerun_bindings.cleanup_if_forked_child()  # a forked worker forgets its parent's streams
-    with rr.RecordingStream(application, recording_id=record["id"]) as rec:
-        rerun_bindings.save(path=str(tmp), default_blueprint=None, recording=rec.to_native())
-        _log_contents(rec, record, spec, signals, control_rate_Hz, options)
-    # The SDK keeps a dropped stream (two threads and its buffers, ~4 MB a run
-    # here) until asked to clean up, and cleans up only streams nobody
-    # references; a worker writes thousands of recordings. A worker forked from
-    # a process that still holds a live stream cannot flush that one, and the
-    # clean-up then fails; this run's file is complete anyway.
-    del rec
-    with contextlib.suppress(RuntimeError):
-        release_finished_recordings()
-    os.replace(tmp, path)
+    with atomic_path(path) as tmp:
+        with rr.RecordingStream(application, recording_id=record["id"]) as rec:
+            rerun_bindings.save(path=str(tmp), default_blueprint=None, recording=rec.to_native())
+            _log_contents(rec, record, spec, signals, control_rate_Hz, options)
+        # The SDK keeps a dropped stream (two threads and its buffers, ~4 MB a run
+        # here) until asked to clean up, and cleans up only streams nobody
+        # references; a worker writes thousands of recordings. A worker forked from
+        # a process that still holds a live stream cannot flush that one, and the
+        # clean-up then fails; this run's file is complete anyway.
+        del rec
+        with contextlib.suppress(RuntimeError):
+            release_finished_recordings()
 
 
 def release_finished_recordings() -> None:
@@ -342,7 +340,6 @@ def write_blueprint(path: Path, application: str) -> None:
     What ``Blueprint.save`` does, except that the stream is disconnected
     afterwards: the SDK (0.41) never releases it otherwise.
     """
-    tmp = path.with_name(f".{path.name}.tmp")
     native = rerun_bindings.new_blueprint(
         application_id=application,
         make_default=False,
@@ -353,10 +350,10 @@ def write_blueprint(path: Path, application: str) -> None:
     try:
         stream.set_time("blueprint", sequence=0)
         blueprint()._log_to_stream(stream)
-        rerun_bindings.save_blueprint(str(tmp), stream.to_native())
+        with atomic_path(path) as tmp:
+            rerun_bindings.save_blueprint(str(tmp), stream.to_native())
     finally:
         stream.disconnect()
-    os.replace(tmp, path)
 
 
 def _log_contents(

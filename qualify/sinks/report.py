@@ -27,10 +27,10 @@ from qualify import __version__
 from qualify.errors import OutputError
 from qualify.evaluate.criteria import METRICS
 from qualify.evaluate.metrics import phasor
+from qualify.io.files import atomic_write, matches_entry, read_json, sha256_of
 from qualify.processes import worker_pool
 from qualify.rig.params import Rig, idealisations
 from qualify.shipped import TEMPLATES
-from qualify.sinks.files import atomic_write, matches_entry, read_json, sha256_of
 from qualify.sinks.layout import RECORDING_FILE, layout_file
 from qualify.sinks.plots import Band, Chart, Series, histogram, render
 from qualify.sinks.results import read_results

@@ -12,7 +12,7 @@ from typing import Any
 
 from qualify import __version__
 from qualify.errors import OutputError
-from qualify.sinks.files import read_json, write_json
+from qualify.io.files import read_json, write_json
 
 RUN_ID = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.=-]*")  # what expand makes; never a path
 RESULTS_FORMAT = 2  # of results.json; readers refuse another with a clear message
