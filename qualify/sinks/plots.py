@@ -30,7 +30,6 @@ class Series:
     y: np.ndarray
     label: str
     dashed: bool = False
-    color: str | None = None
     markers: bool = False
 
 
@@ -54,7 +53,6 @@ class Chart:
     y_label: str
     series: list[Series] = field(default_factory=list)
     bands: list[Band] = field(default_factory=list)
-    hlines: list[tuple[float, str]] = field(default_factory=list)
     vlines: list[tuple[float, str]] = field(default_factory=list)
     log_x: bool = False
 
@@ -105,7 +103,6 @@ def render(chart: Chart) -> str:
     thinned = [(s, *_thin(s)) for s in chart.series]
     xs = [x for _, x, _ in thinned if x.size] + [np.array([b.x0, b.x1]) for b in chart.bands]
     ys = [y for _, _, y in thinned if y.size] + [np.array([b.y0, b.y1]) for b in chart.bands]
-    ys += [np.array([v]) for v, _ in chart.hlines]
     xs += [np.array([v]) for v, _ in chart.vlines]
     if not xs or not ys:
         return f'<p class="empty">{escape(chart.title)}: no data</p>'
@@ -177,12 +174,6 @@ def render(chart: Chart) -> str:
             f'<rect class="band" x="{x0:.1f}" y="{y0:.1f}" width="{max(x1 - x0, 0):.1f}" '
             f'height="{max(y1 - y0, 0):.1f}"><title>{escape(band.label)}</title></rect>'
         )
-    for value, label in chart.hlines:
-        y = float(py(value))
-        out.append(
-            f'<line class="limit" x1="{MARGIN_LEFT}" x2="{MARGIN_LEFT + plot_w}" y1="{y:.1f}" '
-            f'y2="{y:.1f}"><title>{escape(label)}</title></line>'
-        )
     for value, label in chart.vlines:
         x = float(px(value))
         out.append(
@@ -191,7 +182,7 @@ def render(chart: Chart) -> str:
         )
     legend = []
     for i, (s, x, y) in enumerate(thinned):
-        color = s.color or PALETTE[i % len(PALETTE)]
+        color = PALETTE[i % len(PALETTE)]
         ok = np.isfinite(y)
         points = _points(px(x[ok]), py(y[ok]))
         dash = ' stroke-dasharray="5 3"' if s.dashed else ""

@@ -46,7 +46,7 @@ from qualify.sinks.decimation import mark_extremes
 from qualify.units import DEG_PER_RAD
 
 
-class Series(NamedTuple):
+class LoggedSeries(NamedTuple):
     """One logged series: its label (with unit), the signal column it shows (minus another
     column for an error), and the factor from SI to the unit shown (> 0)."""
 
@@ -63,61 +63,61 @@ class Series(NamedTuple):
         return values * self.factor
 
 
-# Series plotted together share an entity (one time column, one row per sample
+# LoggedSeries plotted together share an entity (one time column, one row per sample
 # for all of them): a row costs more than its values in Rerun, and a campaign's
 # recordings are most of its output. The controller's diagnostics join /controller.
-GROUPS: dict[str, tuple[Series, ...]] = {
+GROUPS: dict[str, tuple[LoggedSeries, ...]] = {
     "/torque": (
-        Series("T_r [Nm]", "torque_ref_Nm"),
-        Series("T_L [Nm]", "torque_load_Nm"),
-        Series("T_L measured [Nm]", "torque_meas_Nm"),
+        LoggedSeries("T_r [Nm]", "torque_ref_Nm"),
+        LoggedSeries("T_L [Nm]", "torque_load_Nm"),
+        LoggedSeries("T_L measured [Nm]", "torque_meas_Nm"),
     ),
     "/torque/error": (
-        Series("T_L - T_r [Nm]", "torque_load_Nm", "torque_ref_Nm"),
-        Series("T_L measured - T_r [Nm]", "torque_meas_Nm", "torque_ref_Nm"),
+        LoggedSeries("T_L - T_r [Nm]", "torque_load_Nm", "torque_ref_Nm"),
+        LoggedSeries("T_L measured - T_r [Nm]", "torque_meas_Nm", "torque_ref_Nm"),
     ),
     "/actuator": (
-        Series("theta_cmd [deg]", "theta_cmd_rad", factor=DEG_PER_RAD),
-        Series("theta_a [deg]", "theta_a_rad", factor=DEG_PER_RAD),
-        Series("theta_a measured [deg]", "theta_a_meas_rad", factor=DEG_PER_RAD),
+        LoggedSeries("theta_cmd [deg]", "theta_cmd_rad", factor=DEG_PER_RAD),
+        LoggedSeries("theta_a [deg]", "theta_a_rad", factor=DEG_PER_RAD),
+        LoggedSeries("theta_a measured [deg]", "theta_a_meas_rad", factor=DEG_PER_RAD),
     ),
     "/actuator/error": (
-        Series("theta_a - theta_cmd [deg]", "theta_a_rad", "theta_cmd_rad", DEG_PER_RAD),
-        Series(
+        LoggedSeries("theta_a - theta_cmd [deg]", "theta_a_rad", "theta_cmd_rad", DEG_PER_RAD),
+        LoggedSeries(
             "theta_a measured - theta_cmd [deg]", "theta_a_meas_rad", "theta_cmd_rad", DEG_PER_RAD
         ),
     ),
     "/actuator/drive": (
-        Series("omega_a [deg/s]", "omega_a_rad_s", factor=DEG_PER_RAD),
-        Series("i_a [A]", "i_a_A"),
-        Series("v_a [V]", "v_a_V"),
+        LoggedSeries("omega_a [deg/s]", "omega_a_rad_s", factor=DEG_PER_RAD),
+        LoggedSeries("i_a [A]", "i_a_A"),
+        LoggedSeries("v_a [V]", "v_a_V"),
     ),
     "/loading_motor": (
-        Series("theta_m [deg]", "theta_m_rad", factor=DEG_PER_RAD),
-        Series("omega_m [rad/s]", "omega_m_rad_s"),
-        Series("omega_m estimated [rad/s]", "omega_m_est_rad_s"),
-        Series("i_q [A]", "i_q_A"),
-        Series("i_d [A]", "i_d_A"),
-        Series("v_q [V]", "v_q_V"),
+        LoggedSeries("theta_m [deg]", "theta_m_rad", factor=DEG_PER_RAD),
+        LoggedSeries("omega_m [rad/s]", "omega_m_rad_s"),
+        LoggedSeries("omega_m estimated [rad/s]", "omega_m_est_rad_s"),
+        LoggedSeries("i_q [A]", "i_q_A"),
+        LoggedSeries("i_d [A]", "i_d_A"),
+        LoggedSeries("v_q [V]", "v_q_V"),
     ),
     "/friction": (
-        Series("T_f [Nm]", "friction_Nm"),
-        Series("z [rad]", "bristle_z_rad"),
+        LoggedSeries("T_f [Nm]", "friction_Nm"),
+        LoggedSeries("z [rad]", "bristle_z_rad"),
     ),
     "/drive_limits": (
-        Series("current limit [A]", "current_limit_A"),
-        Series("I2t RMS [A]", "i2t_rms_A"),
-        Series("current limited", "current_limited"),
-        Series("voltage limited", "voltage_limited"),
+        LoggedSeries("current limit [A]", "current_limit_A"),
+        LoggedSeries("I2t RMS [A]", "i2t_rms_A"),
+        LoggedSeries("current limited", "current_limited"),
+        LoggedSeries("voltage limited", "voltage_limited"),
     ),
-    "/controller": (Series("u [V]", "u_V"), Series("u applied [V]", "u_applied_V")),
+    "/controller": (LoggedSeries("u [V]", "u_V"), LoggedSeries("u applied [V]", "u_applied_V")),
 }
 
 
-def logged_groups(columns: list[str]) -> dict[str, tuple[Series, ...]]:
+def logged_groups(columns: list[str]) -> dict[str, tuple[LoggedSeries, ...]]:
     """The entities of a recording and their series, given the signal table's columns."""
     diagnostics = tuple(
-        Series(c.removeprefix("ctrl_"), c) for c in columns if c.startswith("ctrl_")
+        LoggedSeries(c.removeprefix("ctrl_"), c) for c in columns if c.startswith("ctrl_")
     )
     return {**GROUPS, "/controller": GROUPS["/controller"] + diagnostics}
 
@@ -160,7 +160,7 @@ def entity_rows(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Samples kept for an entity and its values there: (indices, rows x series).
 
-    Series s is ``(table[columns[s]] - table[minus[s]]) * factors[s]`` (no
+    LoggedSeries s is ``(table[columns[s]] - table[minus[s]]) * factors[s]`` (no
     subtraction where ``minus[s] < 0``); the kept samples are the union of
     every series' bucket minima and maxima (:func:`mark_extremes`), found
     before scaling, which a positive factor does not move. A block of
@@ -244,7 +244,7 @@ def blueprint() -> rrb.Blueprint:
 def _send(
     rec: rr.RecordingStream,
     entity: str,
-    series: tuple[Series, ...],
+    series: tuple[LoggedSeries, ...],
     table: np.ndarray,
     rows: dict[str, int],
     t_ns: np.ndarray,

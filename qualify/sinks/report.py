@@ -32,11 +32,11 @@ from qualify.processes import worker_pool
 from qualify.rig.params import Rig, idealisations
 from qualify.shipped import TEMPLATES
 from qualify.sinks.layout import RECORDING_FILE, layout_file
+from qualify.sinks.parquet import SIGNALS_FILE
 from qualify.sinks.plots import Band, Chart, Series, histogram, render
 from qualify.sinks.results import read_results
 from qualify.units import DEG_PER_RAD
 
-SIGNALS_FILE = "signals.parquet"
 MANIFEST_ON_INDEX = 60
 _VERDICT_WORDS = {
     "pass": "PASS: all criteria met",
