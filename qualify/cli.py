@@ -124,6 +124,7 @@ def _validate(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
+    from qualify.evaluate.criteria import PASS
     from qualify.run.executor import run_campaign
 
     campaigns = _load_all(args, args.out)  # everything is validated before anything runs
@@ -160,7 +161,7 @@ def _run(args: argparse.Namespace) -> int:
                 f"{outcome.recording_error}",
                 file=sys.stderr,
             )
-        if outcome.verdict != "pass":
+        if outcome.verdict != PASS:
             status = EXIT_FAIL
         runs = str(sum(counts.values()))
         report = str(outcome.folder / "index.html")
@@ -186,6 +187,7 @@ def _print_table(header: tuple[str, ...], rows: list[tuple[str, ...]]) -> None:
 
 
 def _judge(args: argparse.Namespace) -> int:
+    from qualify.evaluate.criteria import PASS
     from qualify.run.judge import judge_folder
 
     judgement = judge_folder(args.folder, args.campaign, jobs=args.jobs or os.cpu_count() or 1)
@@ -196,7 +198,7 @@ def _judge(args: argparse.Namespace) -> int:
         f"{args.folder}: {judgement.verdict.upper()} (was {judgement.verdict_before.upper()}; "
         f"{len(judgement.changed)} verdict(s) changed{again})"
     )
-    return EXIT_PASS if judgement.verdict == "pass" else EXIT_FAIL
+    return EXIT_PASS if judgement.verdict == PASS else EXIT_FAIL
 
 
 def _view(args: argparse.Namespace) -> int:
