@@ -55,6 +55,34 @@ def test_chirp_sweeps_between_its_frequencies() -> None:
         assert rate[0] / np.radians(1) / (2 * np.pi) == pytest.approx(1.0)
 
 
+@pytest.mark.parametrize("sweep", ["linear", "log"])
+def test_chirp_reaches_its_end_frequency(sweep) -> None:
+    """The instantaneous frequency near the end, measured from the angle's zero crossings,
+    is the closed form's f(t) = f0 + (f1 - f0) t / T or f0 (f1 / f0)^(t / T), reaching f1 at
+    T; and the angle and rate at T are those of the closed-form phase 2 pi N, N the cycles
+    swept: (f0 + f1) T / 2 linear, (f1 - f0) T / ln(f1 / f0) logarithmic."""
+    f0, f1, T, A = 1.0, 10.0, 10.0, np.radians(1)
+    chirp = ChirpProfile(
+        amplitude_deg=1, start_frequency_Hz=f0, end_frequency_Hz=f1, duration_s=T, sweep=sweep
+    )
+    t = np.linspace(T - 0.5, T, 500_001)
+    angle, _, _ = chirp.command(t)
+    i = np.flatnonzero(np.sign(angle[:-1]) != np.sign(angle[1:]))
+    crossings = t[i] - angle[i] * (t[i + 1] - t[i]) / (angle[i + 1] - angle[i])
+    middle = 0.5 * (crossings[1:] + crossings[:-1])
+    measured = 0.5 / np.diff(crossings)  # two zero crossings a period
+    if sweep == "linear":
+        expected, cycles = f0 + (f1 - f0) * middle / T, 0.5 * (f0 + f1) * T
+    else:
+        expected, cycles = f0 * (f1 / f0) ** (middle / T), (f1 - f0) * T / np.log(f1 / f0)
+    assert measured == pytest.approx(expected, rel=2e-3)
+    assert measured[-1] == pytest.approx(f1, rel=1e-2)  # the last half period ends at T
+    end_angle, end_rate, _ = chirp.command(np.array([T]))
+    phase = 2 * np.pi * cycles
+    assert end_angle[0] == pytest.approx(A * np.sin(phase), abs=1e-9)
+    assert end_rate[0] == pytest.approx(A * np.cos(phase) * 2 * np.pi * f1, rel=1e-9, abs=1e-9)
+
+
 def test_manoeuvre_passes_its_waypoints_smoothly() -> None:
     profile = ManoeuvreProfile()
     times = np.array([w.time_s for w in profile.waypoints])
