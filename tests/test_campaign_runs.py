@@ -152,7 +152,7 @@ def test_judge_reports_changed_verdicts(tmp_path: Path, capsys) -> None:
     edited = tmp_path / "edited.yaml"
     edited.write_text(strict)
     capsys.readouterr()
-    status = main(["judge", str(out / "small"), "--campaign", str(edited)])
+    status = main(["judge", str(out / "small"), "--campaign", str(edited), "--jobs", "1"])
     output = capsys.readouterr().out
     assert status == 1
     assert "afsmc-mc0000 TT-2: pass -> fail" in output

@@ -138,7 +138,7 @@ def test_judge_under_edited_criteria_leaves_every_artefact_agreeing(small_run, c
     simulated = _results(folder)
     strict = _edited(campaign, "limit: 0.4 Nm", "limit: 0.00001 Nm")
     capsys.readouterr()
-    assert main(["judge", str(folder), "--campaign", str(strict)]) == 1
+    assert main(["judge", str(folder), "--campaign", str(strict), "--jobs", "1"]) == 1
     assert "afsmc-mc0000 TT-2: pass -> fail" in capsys.readouterr().out
     document = _results(folder)
     assert document["verdict"] == "fail"

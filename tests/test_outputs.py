@@ -116,7 +116,7 @@ def test_a_yield_criterion_is_one_testcase_and_the_ci_verdict_is_the_campaigns(
     assert len(lines) == 1 + 6 and lines[1].startswith("amplitude_V=0.5-mc0000: pass: ")
     assert sum(line.split(": ")[1] == "fail" for line in lines[1:]) == 3
     # qualify judge writes the same verdict into junit.xml
-    assert main(["judge", str(folder)]) == status
+    assert main(["judge", str(folder), "--jobs", "1"]) == status
     again = _read_junit(folder / "junit.xml")
     assert (again.tests, again.failures, again.errors) == (suite.tests, suite.failures, 0)
 
@@ -236,7 +236,8 @@ def test_every_runs_signals_read_as_one_table(tmp_path: Path) -> None:
     """Runs of two controllers (AFSMC, PID + FF): one column set in signals.parquet, the
     diagnostics in controller.parquet, metadata naming the run."""
     campaign = write_small(tmp_path, runs=1, duration=0.3)
-    assert main(["run", str(campaign), "--out", str(tmp_path / "out"), "--no-rerun"]) in (0, 1)
+    argv = ["run", str(campaign), "--out", str(tmp_path / "out"), "--jobs", "1", "--no-rerun"]
+    assert main(argv) in (0, 1)
     folder = tmp_path / "out" / "small"
     document = json.loads((folder / "results.json").read_text())
     glob = str(folder / "runs" / "*" / "signals.parquet")

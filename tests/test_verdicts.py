@@ -12,6 +12,13 @@ import pytest
 from scipy.stats import binom
 
 from qualify.evaluate.criteria import ERROR, FAIL, PASS, RunContext, evaluate, not_evaluated
+from qualify.evaluate.metrics import (
+    meets_double_ten,
+    peak_abs,
+    position_tracking,
+    torque_tracking,
+    tracking_error,
+)
 from qualify.evaluate.statistics import (
     LOWER_BOUND,
     OBSERVED,
@@ -147,3 +154,220 @@ def test_a_step_that_never_settles_is_a_failure_stored_as_null_with_its_reason()
     assert (result.value, result.margin, result.verdict) == (None, None, FAIL)
     assert result.message == "never settled within the window"
     json.dumps(result.as_dict(), allow_nan=False)  # strict JSON: no Infinity
+
+
+# --- every metric's value, the time it was worst at, and why it cannot be computed ---
+
+DT = 0.01
+STEP_T = 1.0 + DT * np.arange(21)  # a window that does not start at t = 0
+# a step of 50 commanded at the third sample; the angle moves, overshoots by 5 (10 %) at the
+# fifth, sits exactly on the 2 % band (|angle - final| = 1) at the seventh and inside it after
+STEP_ANGLE = np.array([0, 5, 20, 45, 55, 52, 51, 50.5] + [50.0] * 13)
+STEP_COMMAND = np.array([0.0, 0.0] + [50.0] * 19)
+
+
+def step_frame(start: float, sign: float) -> pd.DataFrame:
+    """The step from ``start`` upwards (sign 1) or downwards (sign -1)."""
+    return pd.DataFrame(
+        {
+            "time_s": STEP_T,
+            "theta_a_rad": start + sign * STEP_ANGLE,
+            "theta_cmd_rad": start + sign * STEP_COMMAND,
+        }
+    )
+
+
+def judged(metric: str, signals: pd.DataFrame, context: RunContext | None = None, limit=1.0):
+    return evaluate("X", metric, limit, 0.0, None, signals, context or RunContext(), "true")
+
+
+@pytest.mark.parametrize(("start", "sign"), [(100.0, 1.0), (100.0, -1.0), (0.0, 1.0)])
+def test_overshoot_and_settling_of_a_sampled_step(start, sign) -> None:
+    signals = step_frame(start, sign)
+    overshoot = judged("step_overshoot_pct", signals, limit=20.0)
+    assert overshoot.value == pytest.approx(10.0, rel=1e-12)  # 5 beyond a step of 50
+    assert overshoot.time_s == STEP_T[4] and overshoot.margin == pytest.approx(10.0)
+    settling = judged("settling_time_s", signals)
+    # on the band's edge is inside it: the angle stays within 2 % from the seventh sample
+    assert settling.value == pytest.approx(STEP_T[6] - STEP_T[0], rel=1e-12)
+    assert settling.time_s == STEP_T[6]
+
+
+def test_a_step_without_overshoot_has_none() -> None:
+    signals = step_frame(0.0, 1.0)
+    signals["theta_a_rad"] = np.minimum(STEP_ANGLE, 50.0)
+    result = judged("step_overshoot_pct", signals)
+    assert (result.value, result.verdict) == (0.0, PASS)
+
+
+def test_a_window_without_a_step_cannot_be_judged_for_one() -> None:
+    flat = pd.DataFrame({"time_s": STEP_T, "theta_a_rad": 0.0, "theta_cmd_rad": 0.0})
+    for metric in ("step_overshoot_pct", "settling_time_s"):
+        result = judged(metric, flat)
+        assert (result.value, result.margin, result.verdict) == (None, None, ERROR)
+        assert result.message == "no step in the window: the command ends where the angle starts"
+
+
+def test_a_step_that_never_settles_is_worst_at_the_end_of_the_window() -> None:
+    signals = step_frame(0.0, 1.0)
+    signals["theta_a_rad"] = 0.5 * STEP_ANGLE  # half way
+    result = judged("settling_time_s", signals)
+    assert (result.value, result.verdict, result.time_s) == (None, FAIL, STEP_T[-1])
+
+
+T2 = np.arange(0.0, 2.0, 1e-3)
+BUMP = 1234  # the sample where a torque error peaks
+
+
+def torque_frame(**extra: np.ndarray) -> pd.DataFrame:
+    reference = 50 * np.sin(2 * np.pi * 2 * T2)
+    error = 0.2 * np.sin(2 * np.pi * 5 * T2)
+    error[BUMP] = 0.6
+    return pd.DataFrame(
+        {"time_s": T2, "torque_ref_Nm": reference, "torque_load_Nm": reference + error, **extra}
+    )
+
+
+@pytest.mark.parametrize(
+    ("metric", "expected"),
+    [
+        ("torque_max_Nm", 0.6),
+        ("surplus_peak_Nm", 0.6),
+        ("torque_max_pct", 100 * 0.6 / 50),
+        ("surplus_suppression_pct", 100 * (1 - 0.6 / 4.0)),
+    ],
+)
+def test_torque_peaks_are_worst_where_the_error_peaks(metric, expected) -> None:
+    context = RunContext(baseline_surplus_peak_Nm=4.0)
+    result = judged(metric, torque_frame(), context, limit=100.0)
+    assert result.value == pytest.approx(expected, rel=1e-6)
+    assert result.time_s == T2[BUMP]
+
+
+def test_metrics_that_cannot_be_computed_say_why() -> None:
+    signals = torque_frame(u_applied_V=np.sin(T2))
+    reasons = {
+        "surplus_suppression_pct": "no uncompensated baseline for the suppression ratio",
+        "double_ten_gain_error_pct": "double-ten metrics need a sinusoidal torque_reference",
+        "double_ten_phase_lag_deg": "double-ten metrics need a sinusoidal torque_reference",
+        "rig_gain_error_pct": "rig metrics need an open_loop sine controller with the actuator "
+        "locked",
+    }
+    for metric, reason in reasons.items():
+        result = judged(metric, signals)
+        assert (result.verdict, result.value, result.message) == (ERROR, None, reason), metric
+    half = RunContext(open_loop_frequency_Hz=5.0)  # no analytic value
+    assert judged("rig_phase_error_deg", signals, half).verdict == ERROR
+    other_half = RunContext(analytic_torque_per_volt=2.0 + 0j)  # no frequency
+    assert judged("rig_phase_error_deg", signals, other_half).verdict == ERROR
+    zero = judged("torque_rms_pct", torque_frame().assign(torque_ref_Nm=0.0))
+    assert zero.message == "the torque reference is zero in the window: no % of peak"
+
+
+def test_double_ten_keeps_rejected_disturbances_out_of_both_phasors() -> None:
+    """T_r and T_L both carry a 13.3 Hz disturbance (not whole periods in the window): with
+    it rejected the response is exactly 0.95 at -7 deg."""
+    f, d = 10.0, 13.3
+    disturbance = np.sin(2 * np.pi * d * T2 + 0.4)
+    reference = 10 * np.sin(2 * np.pi * f * T2) + 1.5 * disturbance
+    load = 9.5 * np.sin(2 * np.pi * f * T2 - math.radians(7.0)) + 3.0 * disturbance
+    signals = pd.DataFrame({"time_s": T2, "torque_ref_Nm": reference, "torque_load_Nm": load})
+    context = RunContext(reference_frequency_Hz=f, reject_Hz=(d,))
+    gain = judged("double_ten_gain_error_pct", signals, context)
+    phase = judged("double_ten_phase_lag_deg", signals, context)
+    assert gain.value == pytest.approx(5.0, rel=1e-9)
+    assert phase.value == pytest.approx(7.0, rel=1e-9)
+
+
+@pytest.mark.parametrize("reading", ["true", "measured"])
+def test_rig_response_against_the_analytic_transfer_function(reading) -> None:
+    """T_L = G u with G 4 % above and 3 deg ahead of the analytic value; the flange reads
+    S T_L, and a measured criterion compares with the analytic value through S."""
+    f, analytic = 40.0, 2.5 * np.exp(-1j * math.radians(30))
+    G = analytic * 1.04 * np.exp(1j * math.radians(3))
+    S = 0.9 * np.exp(-1j * math.radians(20))
+    w = 2 * np.pi * f
+    u = 3.0 * np.sin(w * T2)
+
+    def response(H: complex) -> np.ndarray:
+        return 3.0 * abs(H) * np.sin(w * T2 + np.angle(H))
+
+    signals = pd.DataFrame(
+        {
+            "time_s": T2,
+            "u_applied_V": u,
+            "torque_load_Nm": response(G),
+            "torque_meas_Nm": response(G * S),
+        }
+    )
+    context = RunContext(
+        open_loop_frequency_Hz=f, analytic_torque_per_volt=analytic, sensor_response=S
+    )
+    gain = evaluate("R", "rig_gain_error_pct", 1.0, 0.0, None, signals, context, reading)
+    phase = evaluate("R", "rig_phase_error_deg", 1.0, 0.0, None, signals, context, reading)
+    assert gain.value == pytest.approx(4.0, rel=1e-9)
+    assert phase.value == pytest.approx(3.0, rel=1e-9)
+
+
+def test_saturation_counts_samples_at_the_limit_less_its_tolerance() -> None:
+    edge = 300.0 * (1.0 - 1e-9)  # the drive's limit as the metric accepts it
+    v_q = np.where(T2 < 0.5, edge, 299.0)
+    signals = pd.DataFrame({"time_s": T2, "v_q_V": v_q})
+    result = judged("saturation_time_pct", signals, RunContext(voltage_limit_V=300.0))
+    assert result.value == pytest.approx(25.0)
+
+
+def test_tracking_errors_after_the_transient() -> None:
+    """A 3 Nm (3 rad) transient before 1 s, then 0.2 sin(2 pi 5 t) with its peak at
+    t = 1.05 s: from 1 s on, RMS 0.2 / sqrt(2), max 0.2 there; from 0, the transient."""
+    reference = np.round(40 * np.cos(2 * np.pi * T2) * 1024) / 1024  # exact sums with 3
+    error = np.where(T2 < 1.0, 3.0, 0.2 * np.sin(2 * np.pi * 5 * T2))
+    signals = pd.DataFrame(
+        {
+            "time_s": T2,
+            "torque_ref_Nm": reference,
+            "torque_load_Nm": reference + error,
+            "theta_cmd_rad": reference,
+            "theta_a_rad": reference + error,
+        }
+    )
+    for tracking in (torque_tracking, position_tracking):
+        late = tracking(signals, after_s=1.0)
+        assert late.rms == pytest.approx(0.2 / math.sqrt(2), rel=1e-6)
+        assert late.max == pytest.approx(0.2, rel=1e-9) and late.time_of_max_s == 1.05
+        assert late.peak_reference == 40.0
+        assert late.rms_pct == pytest.approx(100 * 0.2 / math.sqrt(2) / 40, rel=1e-6)
+        assert late.max_pct == pytest.approx(100 * 0.2 / 40, rel=1e-9)
+        whole = tracking(signals)  # from t = 0: the transient, first at t = 0
+        assert (whole.max, whole.time_of_max_s) == (3.0, 0.0)
+    late = tracking_error(signals, "torque_load_Nm", "torque_ref_Nm", after_s=1.0)
+    assert late.time_of_max_s == 1.05
+    assert peak_abs(signals, "torque_load_Nm") == pytest.approx(43.0)  # 40 + 3 at t = 0
+    assert peak_abs(signals, "torque_load_Nm", after_s=1.0) == pytest.approx(40.0, abs=0.2)
+    shifted = signals.assign(time_s=T2 + 0.5)  # a sample exactly at after_s is included
+    assert tracking_error(shifted, "theta_a_rad", "theta_cmd_rad", 1.0).max == 3.0
+
+
+# the response whose phase is exactly 10 deg as the double-ten check computes it
+TEN_DEG = complex(0.984807753012208, 0.17364817766693033)
+
+
+@pytest.mark.parametrize(
+    ("response", "meets"),
+    [
+        (1.0 + 0j, True),
+        (1.09 * np.exp(1j * math.radians(9.9)), True),
+        (0.91 * np.exp(-1j * math.radians(9.9)), True),
+        (TEN_DEG, True),  # on the phase band's edge
+        (np.conj(TEN_DEG), True),
+        (1.11 + 0j, False),
+        (0.89 + 0j, False),
+        (1.5 + 0j, False),
+        (np.exp(1j * math.radians(10.5)), False),
+        (np.exp(-1j * math.radians(10.5)), False),
+        (1.2 * np.exp(1j * math.radians(20)), False),
+    ],
+)
+def test_the_double_ten_band(response, meets) -> None:
+    assert math.degrees(np.angle(TEN_DEG)) == 10.0
+    assert bool(meets_double_ten(response)) == meets

@@ -181,8 +181,16 @@ def _saturation(w: pd.DataFrame, ctx: RunContext) -> MetricValue:
     return MetricValue(100.0 * float(np.mean(saturated)))
 
 
-def _share_of_time(flag: str) -> Compute:
-    return lambda w, c: MetricValue(100.0 * float(np.mean(w[flag].to_numpy() > 0.5)))
+def _share_of_time(w: pd.DataFrame, flag: str) -> MetricValue:
+    return MetricValue(100.0 * float(np.mean(w[flag].to_numpy() > 0.5)))
+
+
+def _voltage_limit_time(w: pd.DataFrame, ctx: RunContext) -> MetricValue:
+    return _share_of_time(w, "voltage_limited")
+
+
+def _current_limit_time(w: pd.DataFrame, ctx: RunContext) -> MetricValue:
+    return _share_of_time(w, "current_limited")
 
 
 def _copper_loss(w: pd.DataFrame, ctx: RunContext) -> MetricValue:
@@ -303,14 +311,14 @@ METRICS: dict[str, Metric] = {
             "%",
             "max",
             "share of the window in which the amplifier's voltage limit clips its command",
-            _share_of_time("voltage_limited"),
+            _voltage_limit_time,
         ),
         Metric(
             "current_limit_time_pct",
             "%",
             "max",
             "share of the window in which the drive's current limit clips its command",
-            _share_of_time("current_limited"),
+            _current_limit_time,
         ),
         Metric(
             "current_rms_A",
