@@ -5,7 +5,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
 LOG    := $(VENV)/install.log
 
-.PHONY: qualify test bench lint format clean browser junit-schema
+.PHONY: qualify test bench lint format clean browser junit-schema mutate
 
 # pip's output goes to $(LOG), shown only when the set-up fails.
 $(STAMP): pyproject.toml
@@ -30,6 +30,12 @@ browser: $(STAMP)
 junit-schema: $(STAMP)
 	@$(PY) scripts/junit_schema.py
 
+# Mutation testing of the verdict layer (docs/verification.md); not part of make test. mutmut
+# keeps its work in mutants/ and re-tests only what changed; rm -rf mutants for a fresh run.
+mutate: $(STAMP) junit-schema
+	$(VENV)/bin/mutmut run --max-children 2
+	$(PY) scripts/mutation_score.py
+
 bench: $(STAMP)
 	$(PY) -m benchmarks.run
 
@@ -42,5 +48,5 @@ format: $(STAMP)
 	$(VENV)/bin/ruff format .
 
 clean:
-	rm -rf $(VENV) reports bench test-artifacts .pytest_cache .ruff_cache build
+	rm -rf $(VENV) reports bench test-artifacts .pytest_cache .ruff_cache build mutants
 	find . -name __pycache__ -prune -exec rm -rf {} +

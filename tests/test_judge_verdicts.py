@@ -1,0 +1,149 @@
+"""`judge` in one process, read back: which runs it simulates again, what it keeps of a run
+that errored, the verdict changes it lists, and how it names a changed definition."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from qualify.cli import main
+from qualify.run.judge import Judgement, definition, differences, judge_folder
+from tests.campaign_files import write_small
+
+# full-rate storage (no storage_rate_Hz), a baseline for the suppression criterion, and a
+# current loop too fast for one RK4 step per period in one of the two runs
+FULL_RATE = """\
+campaign: {name: full-rate}
+actuator: locked
+simulation: {duration_s: 0.1, substeps: 1}
+rig: {set: {loading_motor.current_loop: {enabled: true}}}
+controllers: {ol: {type: open_loop, amplitude_V: 1.0, frequency_Hz: 40.0}}
+criteria:
+  - {id: EFF-1, metric: control_effort_rms_V, limit: 1.0}
+  - {id: SUP-1, metric: surplus_suppression_pct, limit: -100}
+matrix: {rig.loading_motor.current_loop.bandwidth_Hz: [1000, 20000]}
+"""
+
+
+def _results(folder: Path) -> dict:
+    return json.loads((folder / "results.json").read_text())
+
+
+def _criteria(document: dict) -> list:
+    return [(r["id"], r["verdict"], r["error"], r["criteria"]) for r in document["runs"]]
+
+
+@pytest.fixture
+def full_rate(tmp_path: Path) -> Path:
+    campaign = tmp_path / "full.yaml"
+    campaign.write_text(FULL_RATE)
+    main(["run", str(campaign), "--out", str(tmp_path / "out"), "--jobs", "1", "--no-rerun"])
+    return tmp_path / "out" / "full-rate"
+
+
+def test_judge_reads_full_rate_signals_back_and_keeps_an_errored_run(full_rate: Path) -> None:
+    before = _results(full_rate)
+    assert before["verdict"] == "error"
+    assert judge_folder(full_rate, jobs=1) == Judgement([], "error", "error", 0)
+    after = _results(full_rate)
+    assert _criteria(after) == _criteria(before)
+    bad = next(r for r in after["runs"] if r["verdict"] == "error")
+    assert [c["verdict"] for c in bad["criteria"]] == ["error", "error"]
+    assert bad["criteria"][0]["message"].startswith("not evaluated: the run did not complete: ")
+    good = next(r for r in after["runs"] if r["verdict"] != "error")
+    stored = json.loads((full_rate / "runs" / good["id"] / "result.json").read_text())
+    assert stored["judged_utc"] == after["provenance"]["date_utc"]
+    assert stored["criteria_sha256"] == good["criteria_sha256"]
+    (judgement,) = after["provenance"]["judgements"]
+    assert judgement["resimulated_runs"] == 0 and judgement["verdict_changes"] == 0
+    # a damaged baseline is simulated again, with the same values
+    good_dir = full_rate / "runs" / good["id"]
+    (good_dir / "baseline.parquet").write_bytes(b"damaged")
+    assert judge_folder(full_rate, jobs=1).resimulated == 1
+    assert _criteria(_results(full_rate)) == _criteria(before)
+    assert len(_results(full_rate)["provenance"]["judgements"]) == 2
+
+
+def test_judge_lists_each_verdict_change(full_rate: Path, tmp_path: Path) -> None:
+    good = next(r for r in _results(full_rate)["runs"] if r["verdict"] != "error")
+    strict = tmp_path / "strict.yaml"
+    strict.write_text(FULL_RATE.replace("limit: 1.0}", "limit: 0.001}"))
+    judgement = judge_folder(full_rate, strict, jobs=1)
+    assert judgement.changed == [f"{good['id']} EFF-1: pass -> fail"]
+    assert (judgement.verdict, judgement.verdict_before) == ("error", "error")
+    document = _results(full_rate)
+    assert document["provenance"]["campaign_file"] == str(strict.resolve())
+    (entry,) = document["provenance"]["judgements"]
+    assert entry["changes"] == judgement.changed and entry["verdict_changes"] == 1
+
+
+def test_judge_simulates_again_the_runs_stored_below_the_control_rate(tmp_path: Path) -> None:
+    campaign = write_small(tmp_path, runs=1, duration=0.3)  # stored at 1 kHz of 10 kHz
+    out = tmp_path / "out"
+    main(["run", str(campaign), "--out", str(out), "--jobs", "1", "--no-rerun"])
+    before = _results(out / "small")
+    judgement = judge_folder(out / "small", jobs=1)
+    assert (judgement.changed, judgement.resimulated) == ([], 2)
+    assert judgement.verdict == judgement.verdict_before == before["verdict"]
+    assert _criteria(_results(out / "small")) == _criteria(before)
+
+
+def test_judge_refuses_a_campaign_of_another_name(full_rate: Path, tmp_path: Path, capsys) -> None:
+    other = tmp_path / "other.yaml"
+    other.write_text(FULL_RATE.replace("name: full-rate", "name: other"))
+    assert main(["judge", str(full_rate), "--campaign", str(other), "--jobs", "1"]) == 2
+    message = capsys.readouterr().err
+    assert f"campaign 'other', but {full_rate} holds campaign 'full-rate'" in message
+
+
+def test_judge_refuses_a_run_missing_from_the_folder(full_rate: Path, capsys) -> None:
+    run = next(iter((full_rate / "runs").iterdir()))
+    (run / "result.json").unlink()
+    assert main(["judge", str(full_rate), "--jobs", "1"]) == 2
+    message = capsys.readouterr().err
+    assert f"run {run.name} has no result.json; run the campaign again" in message
+
+
+def test_judge_refuses_a_changed_matrix(full_rate: Path, tmp_path: Path, capsys) -> None:
+    fewer = tmp_path / "fewer.yaml"
+    fewer.write_text(FULL_RATE.replace("[1000, 20000]", "[1000]"))
+    assert main(["judge", str(full_rate), "--campaign", str(fewer), "--jobs", "1"]) == 2
+    message = capsys.readouterr().err
+    assert "configuration.matrix.rig.loading_motor.current_loop.bandwidth_Hz" in message
+    assert "judge re-judges stored runs under new criteria" in message
+
+
+def test_differences_name_every_changed_leaf() -> None:
+    old = {"a": 1, "b": {"c": 2, "d": 3}, "l": [1, 2]}
+    new = {"a": 1, "b": {"c": 4, "e": 5}, "l": [1, 3]}
+    assert differences(old, new) == [
+        "b.c: 2 -> 4",
+        "b.d: removed (was 3)",
+        "b.e: added (5)",
+        "l: [1, 2] -> [1, 3]",
+    ]
+    assert differences(old, old) == []
+    assert differences(1, 2, "top") == ["top: 1 -> 2"]
+    long, edge = "x" * 100, "y" * 78  # 102 and 80 characters as JSON
+    assert differences({"k": long}, {"k": edge}) == [f'k: "{"x" * 76}... -> "{edge}"']
+
+
+def test_the_definition_is_everything_but_the_criteria() -> None:
+    document = {
+        "campaign": {"name": "c", "unit_under_test": {"serial": "7"}, "description": "d"},
+        "configuration": {"rig": {"k": 1}},
+        "provenance": {"seed": 3, "date_utc": "today"},
+        "criteria": [{"id": "A"}],
+        "inputs": [
+            {"path": "c.yaml", "sha256": "1", "role": "campaign"},
+            {"path": "rig.yaml", "sha256": "2", "role": "rig"},
+        ],
+    }
+    assert definition(document) == {
+        "campaign": {"name": "c", "unit_under_test": {"serial": "7"}},
+        "configuration": {"rig": {"k": 1}},
+        "seed": 3,
+        "input files": {"rig.yaml": "2"},
+    }
