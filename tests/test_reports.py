@@ -43,10 +43,13 @@ controllers: {{afsmc: {{type: afsmc}}, smc: {{type: smc}}}}
 criteria:
   - {{id: TT-1, requirement: '<i>REQ-1</i>', metric: torque_max_Nm, limit: 0.5 Nm, window: {{start_s: 0.1}}}}
   - {{id: PT-2, metric: position_max_deg, limit: 0.05 deg, window: {{start_s: 0.1}}}}
+matrix: {{profile.amplitude_deg: [4, 0.01]}}
 monte_carlo:
-  runs: 2
+  runs: 1
   dispersions: {{rig.shaft.stiffness_Nm_per_rad: {{distribution: normal, sigma_pct: 5}}}}
 """
+# PT-2 fails at 4 deg (0.76 deg of error) and passes at 0.01 deg (0.002 deg): two runs of
+# each verdict, a failing run first
 
 
 @pytest.fixture(scope="module")
@@ -116,17 +119,37 @@ def test_campaign_page(reports: Path, browser) -> None:
         "Artifact manifest",
         "Sign-off",
     ):
-        assert page.get_by_role("heading", name=heading).count() == 1, heading
+        assert page.get_by_role("heading", name=heading, level=2).count() == 1, heading
     # user text is text: nothing injected runs, the markup shows literally
     assert page.evaluate("window.pwned") is None
     assert "<script>window.pwned = 1</script>" in page.locator("#cover").inner_text()
     assert page.locator("#cover b, #cover img, #criteria i").count() == 0
-    # filtering by verdict shows only those runs
-    page.select_option("#filter", "fail")
-    shown = page.locator("table#matrix tbody tr:visible")
-    assert all(v == "fail" for v in shown.evaluate_all("rows => rows.map(r => r.dataset.verdict)"))
+    # filtering by verdict shows exactly those runs
+    verdicts = {r["id"]: r["verdict"] for r in document["runs"]}
+    assert sorted(verdicts.values()) == ["fail", "fail", "pass", "pass"]
+    for choice in ("fail", "pass", "all"):
+        page.select_option("#filter", choice)
+        shown = page.locator("table#matrix tbody tr:visible td:first-child").all_inner_texts()
+        assert sorted(shown) == sorted(i for i, v in verdicts.items() if choice in ("all", v))
     pdf = page.pdf(path=str(ARTIFACTS / "report-campaign.pdf"))
     assert len(pdf) > 10_000
+
+
+def test_the_run_matrix_sorts_a_numeric_column_both_ways(reports: Path, browser) -> None:
+    page, problems = _open(browser, reports / "report-check" / "index.html", "report-sorted")
+    document = json.loads((reports / "report-check" / "results.json").read_text())
+    value = {
+        r["id"]: next(c["value"] for c in r["criteria"] if c["id"] == "TT-1")
+        for r in document["runs"]
+    }
+    ascending = sorted(value, key=value.get)
+    assert len(set(value.values())) == len(value) == 4  # a strict order to check
+    header = page.locator("table#matrix th", has_text="TT-1")
+    for expected in (ascending, ascending[::-1], ascending):
+        header.click()
+        order = page.locator("table#matrix tbody tr td:first-child").all_inner_texts()
+        assert order == expected
+    assert problems == []
 
 
 def test_run_page_and_index(reports: Path, browser) -> None:
