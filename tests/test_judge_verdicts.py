@@ -17,7 +17,7 @@ from tests.campaign_files import write_small
 FULL_RATE = """\
 campaign: {name: full-rate}
 actuator: locked
-simulation: {duration_s: 0.1, substeps: 1}
+simulation: {duration_s: 0.1, substeps: 1, control_rate_Hz: 20000}
 rig: {set: {loading_motor.current_loop: {enabled: true}}}
 controllers: {ol: {type: open_loop, amplitude_V: 1.0, frequency_Hz: 40.0}}
 criteria:
@@ -72,6 +72,8 @@ def test_judge_lists_each_verdict_change(full_rate: Path, tmp_path: Path) -> Non
     strict.write_text(FULL_RATE.replace("limit: 1.0}", "limit: 0.001}"))
     judgement = judge_folder(full_rate, strict, jobs=1)
     assert judgement.changed == [f"{good['id']} EFF-1: pass -> fail"]
+    record = next(r for r in _results(full_rate)["runs"] if r["id"] == good["id"])
+    assert record["verdict"] == "fail"
     assert (judgement.verdict, judgement.verdict_before) == ("error", "error")
     document = _results(full_rate)
     assert document["provenance"]["campaign_file"] == str(strict.resolve())
@@ -103,7 +105,7 @@ def test_judge_refuses_a_run_missing_from_the_folder(full_rate: Path, capsys) ->
     (run / "result.json").unlink()
     assert main(["judge", str(full_rate), "--jobs", "1"]) == 2
     message = capsys.readouterr().err
-    assert f"run {run.name} has no result.json; run the campaign again" in message
+    assert f"run {run.name} has no result.json; run the campaign again with qualify run " in message
 
 
 def test_judge_refuses_a_changed_matrix(full_rate: Path, tmp_path: Path, capsys) -> None:
@@ -126,8 +128,9 @@ def test_differences_name_every_changed_leaf() -> None:
     ]
     assert differences(old, old) == []
     assert differences(1, 2, "top") == ["top: 1 -> 2"]
-    long, edge = "x" * 100, "y" * 78  # 102 and 80 characters as JSON
+    long, edge = "x" * 79, "y" * 78  # 81 and 80 characters as JSON
     assert differences({"k": long}, {"k": edge}) == [f'k: "{"x" * 76}... -> "{edge}"']
+    assert differences({"k": {"b": 1, "a": 2}}, {"k": 3}) == ['k: {"a": 2, "b": 1} -> 3']
 
 
 def test_the_definition_is_everything_but_the_criteria() -> None:
@@ -147,3 +150,78 @@ def test_the_definition_is_everything_but_the_criteria() -> None:
         "seed": 3,
         "input files": {"rig.yaml": "2"},
     }
+
+
+def test_judge_at_full_rate_needs_no_baseline_without_a_suppression_criterion(
+    tmp_path: Path,
+) -> None:
+    campaign = tmp_path / "plain.yaml"
+    campaign.write_text(
+        FULL_RATE.replace("  - {id: SUP-1, metric: surplus_suppression_pct, limit: -100}\n", "")
+    )
+    main(["run", str(campaign), "--out", str(tmp_path / "out"), "--jobs", "1", "--no-rerun"])
+    folder = tmp_path / "out" / "full-rate"
+    assert not list(folder.glob("runs/*/baseline.parquet"))
+    before = _results(folder)
+    assert judge_folder(folder, jobs=1).resimulated == 0
+    assert _criteria(_results(folder)) == _criteria(before)
+
+
+def test_judge_on_two_processes_gives_the_same_records(full_rate: Path, tmp_path: Path) -> None:
+    added = tmp_path / "added.yaml"
+    sup = "  - {id: SUP-1, metric: surplus_suppression_pct, limit: -100}\n"
+    added.write_text(
+        FULL_RATE.replace(sup, sup + "  - {id: EFF-2, metric: control_effort_rms_V, limit: 5.0}\n")
+    )
+    judgement = judge_folder(full_rate, added, jobs=2)
+    good = next(r for r in _results(full_rate)["runs"] if r["verdict"] != "error")
+    assert f"{good['id']} EFF-2: new -> pass" in judgement.changed
+    on_two = _criteria(_results(full_rate))
+    judge_folder(full_rate, added, jobs=1)
+    assert _criteria(_results(full_rate)) == on_two
+
+
+def _tampered(folder: Path, change) -> None:
+    document = _results(folder)
+    change(document)
+    (folder / "results.json").write_text(json.dumps(document))
+
+
+def test_judge_refuses_runs_that_differ_from_the_matrix(full_rate: Path, capsys) -> None:
+    first = _results(full_rate)["runs"][0]["id"]
+
+    def expect(change, line: str) -> None:
+        original = (full_rate / "results.json").read_text()
+        _tampered(full_rate, change)
+        assert main(["judge", str(full_rate), "--jobs", "1"]) == 2
+        message = capsys.readouterr().err
+        assert (
+            f"{full_rate}: judge re-judges stored runs under new criteria, but what defines "
+            "the runs changed since they were simulated:\n"
+        ) in message
+        assert f"\n  {line}\n" in message
+        assert message.rstrip().endswith(
+            "re-run with qualify run --resume (unchanged runs are kept)"
+        )
+        (full_rate / "results.json").write_text(original)
+
+    expect(lambda d: d["runs"].pop(0), "runs: 1 not stored, 0 no longer in the matrix")
+    extra = lambda d: d["runs"].append({**d["runs"][0], "id": "gone"})  # noqa: E731
+    expect(extra, "runs: 0 not stored, 1 no longer in the matrix")
+    other = lambda d: d["runs"][0].update(inputs_sha256="0" * 64)  # noqa: E731
+    expect(other, f"runs.{first}: simulated from other inputs")
+
+
+def test_judge_lists_forty_changes_and_counts_the_rest(full_rate: Path, capsys) -> None:
+    _tampered(full_rate, lambda d: d["configuration"].update({f"x{i:02d}": i for i in range(45)}))
+    assert main(["judge", str(full_rate), "--jobs", "1"]) == 2
+    message = capsys.readouterr().err
+    lines = [line for line in message.splitlines() if line.startswith("  configuration.x")]
+    assert lines == [f"  configuration.x{i:02d}: removed (was {i})" for i in range(40)]
+    assert "\n  ... and 5 more\n" in message
+    _tampered(full_rate, lambda d: d["configuration"].update({f"x{i:02d}": i for i in range(40)}))
+    for key in (f"x{i:02d}" for i in range(40, 45)):
+        _tampered(full_rate, lambda d, key=key: d["configuration"].pop(key, None))
+    assert main(["judge", str(full_rate), "--jobs", "1"]) == 2
+    message = capsys.readouterr().err
+    assert "more" not in message and message.count("  configuration.x") == 40

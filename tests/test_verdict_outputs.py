@@ -340,3 +340,49 @@ def test_provenance_names_the_campaign_the_software_and_the_date(tmp_path: Path)
     assert record["judgements"] == [] and record["date_utc"].endswith("+00:00")
     commit = record["git_commit"]
     assert commit is None or len(commit.removesuffix("-dirty")) == 40
+
+
+def test_an_outcome_without_a_unit_prints_none(tmp_path: Path) -> None:
+    plain = {k: v for k, v in entry("Y", "pass", 0.2).items() if k != "unit"}
+    runs = [{"id": "a", "verdict": "pass", "wall_s": 0.1, "criteria": [plain]}]
+    stats = {"verdict": "pass", "runs": 1, "passed": 1, "yield_pct": 100.0}
+    doc = document(runs, "pass", stats)
+    doc["criteria"] = doc["criteria"][1:]
+    write_junit(tmp_path / "junit.xml", doc)
+    out = cases(read(tmp_path / "junit.xml"))[("rig.yield", "Y")].find("system-out").text
+    assert out.splitlines()[1] == "a: pass: torque_max_Nm = 0.2 , limit 0.3 , margin 0.1 "
+
+
+def test_criteria_not_evaluated_keep_their_limits_units_and_readings() -> None:
+    from qualify.evaluate.criteria import not_evaluated
+
+    criteria = [
+        {"id": "A", "metric": "torque_max_Nm", "limit": 0.3},
+        {"id": "B", "metric": "position_max_deg", "limit": 0.5, "reading": "true"},
+    ]
+    assert not_evaluated(criteria, "diverged") == [
+        {
+            "id": "A",
+            "metric": "torque_max_Nm",
+            "unit": "Nm",
+            "limit": 0.3,
+            "value": None,
+            "margin": None,
+            "verdict": "error",
+            "time_s": None,
+            "message": "not evaluated: diverged",
+            "reading": "measured",
+        },
+        {
+            "id": "B",
+            "metric": "position_max_deg",
+            "unit": "deg",
+            "limit": 0.5,
+            "value": None,
+            "margin": None,
+            "verdict": "error",
+            "time_s": None,
+            "message": "not evaluated: diverged",
+            "reading": "true",
+        },
+    ]
