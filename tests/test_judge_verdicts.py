@@ -8,6 +8,7 @@ from pathlib import Path
 
 import pytest
 
+from qualify import __version__
 from qualify.cli import main
 from qualify.run.judge import Judgement, definition, differences, judge_folder
 from tests.campaign_files import write_small
@@ -68,17 +69,33 @@ def test_judge_reads_full_rate_signals_back_and_keeps_an_errored_run(full_rate: 
 
 def test_judge_lists_each_verdict_change(full_rate: Path, tmp_path: Path) -> None:
     good = next(r for r in _results(full_rate)["runs"] if r["verdict"] != "error")
+    bad = next(r for r in _results(full_rate)["runs"] if r["verdict"] == "error")
+
+    def as_if_older(document: dict) -> None:  # an errored run's record listing no criteria
+        document["provenance"].update(date_utc="2000-01-01T00:00:00+00:00", qualify_version="0")
+        next(r for r in document["runs"] if r["id"] == bad["id"]).pop("criteria")
+
+    _tampered(full_rate, as_if_older)
     strict = tmp_path / "strict.yaml"
     strict.write_text(FULL_RATE.replace("limit: 1.0}", "limit: 0.001}"))
     judgement = judge_folder(full_rate, strict, jobs=1)
-    assert judgement.changed == [f"{good['id']} EFF-1: pass -> fail"]
+    assert judgement.changed == [
+        f"{good['id']} EFF-1: pass -> fail",
+        f"{bad['id']} EFF-1: new -> error",
+        f"{bad['id']} SUP-1: new -> error",
+    ]
     record = next(r for r in _results(full_rate)["runs"] if r["id"] == good["id"])
-    assert record["verdict"] == "fail"
+    stored = json.loads((full_rate / "runs" / good["id"] / "result.json").read_text())
+    assert record["verdict"] == stored["verdict"] == "fail"
     assert (judgement.verdict, judgement.verdict_before) == ("error", "error")
     document = _results(full_rate)
-    assert document["provenance"]["campaign_file"] == str(strict.resolve())
-    (entry,) = document["provenance"]["judgements"]
-    assert entry["changes"] == judgement.changed and entry["verdict_changes"] == 1
+    provenance = document["provenance"]
+    assert provenance["campaign_file"] == str(strict.resolve())
+    assert provenance["qualify_version"] == __version__
+    assert provenance["date_utc"] == record["judged_utc"] != "2000-01-01T00:00:00+00:00"
+    (entry,) = provenance["judgements"]
+    assert entry["changes"] == judgement.changed and entry["verdict_changes"] == 3
+    assert entry["date_utc"] == provenance["date_utc"]
 
 
 def test_judge_simulates_again_the_runs_stored_below_the_control_rate(tmp_path: Path) -> None:
@@ -213,15 +230,14 @@ def test_judge_refuses_runs_that_differ_from_the_matrix(full_rate: Path, capsys)
 
 
 def test_judge_lists_forty_changes_and_counts_the_rest(full_rate: Path, capsys) -> None:
-    _tampered(full_rate, lambda d: d["configuration"].update({f"x{i:02d}": i for i in range(45)}))
+    _tampered(full_rate, lambda d: d["configuration"].update({f"x{i:02d}": i for i in range(41)}))
     assert main(["judge", str(full_rate), "--jobs", "1"]) == 2
     message = capsys.readouterr().err
     lines = [line for line in message.splitlines() if line.startswith("  configuration.x")]
     assert lines == [f"  configuration.x{i:02d}: removed (was {i})" for i in range(40)]
-    assert "\n  ... and 5 more\n" in message
+    assert "\n  ... and 1 more\n" in message
     _tampered(full_rate, lambda d: d["configuration"].update({f"x{i:02d}": i for i in range(40)}))
-    for key in (f"x{i:02d}" for i in range(40, 45)):
-        _tampered(full_rate, lambda d, key=key: d["configuration"].pop(key, None))
+    _tampered(full_rate, lambda d: d["configuration"].pop("x40"))
     assert main(["judge", str(full_rate), "--jobs", "1"]) == 2
     message = capsys.readouterr().err
     assert "more" not in message and message.count("  configuration.x") == 40
