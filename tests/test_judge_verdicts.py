@@ -4,6 +4,7 @@ that errored, the verdict changes it lists, and how it names a changed definitio
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 import pytest
@@ -184,6 +185,10 @@ def test_judge_at_full_rate_needs_no_baseline_without_a_suppression_criterion(
     assert _criteria(_results(folder)) == _criteria(before)
 
 
+@pytest.mark.skipif(
+    bool(os.environ.get("MUTANT_UNDER_TEST")),
+    reason="a process pool forked inside mutmut's forked workers hangs (docs/verification.md)",
+)
 def test_judge_on_two_processes_gives_the_same_records(full_rate: Path, tmp_path: Path) -> None:
     added = tmp_path / "added.yaml"
     sup = "  - {id: SUP-1, metric: surplus_suppression_pct, limit: -100}\n"
