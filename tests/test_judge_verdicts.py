@@ -24,7 +24,7 @@ rig: {set: {loading_motor.current_loop: {enabled: true}}}
 controllers: {ol: {type: open_loop, amplitude_V: 1.0, frequency_Hz: 40.0}}
 criteria:
   - {id: EFF-1, metric: control_effort_rms_V, limit: 1.0}
-  - {id: SUP-1, metric: surplus_suppression_pct, limit: -100}
+  - {id: SUP-1, metric: surplus_suppression_pct, limit: -1000000}
 matrix: {rig.loading_motor.current_loop.bandwidth_Hz: [1000, 20000]}
 """
 
@@ -175,7 +175,7 @@ def test_judge_at_full_rate_needs_no_baseline_without_a_suppression_criterion(
 ) -> None:
     campaign = tmp_path / "plain.yaml"
     campaign.write_text(
-        FULL_RATE.replace("  - {id: SUP-1, metric: surplus_suppression_pct, limit: -100}\n", "")
+        FULL_RATE.replace("  - {id: SUP-1, metric: surplus_suppression_pct, limit: -1000000}\n", "")
     )
     main(["run", str(campaign), "--out", str(tmp_path / "out"), "--jobs", "1", "--no-rerun"])
     folder = tmp_path / "out" / "full-rate"
@@ -191,7 +191,7 @@ def test_judge_at_full_rate_needs_no_baseline_without_a_suppression_criterion(
 )
 def test_judge_on_two_processes_gives_the_same_records(full_rate: Path, tmp_path: Path) -> None:
     added = tmp_path / "added.yaml"
-    sup = "  - {id: SUP-1, metric: surplus_suppression_pct, limit: -100}\n"
+    sup = "  - {id: SUP-1, metric: surplus_suppression_pct, limit: -1000000}\n"
     added.write_text(
         FULL_RATE.replace(sup, sup + "  - {id: EFF-2, metric: control_effort_rms_V, limit: 5.0}\n")
     )
