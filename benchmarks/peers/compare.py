@@ -32,14 +32,16 @@ PEERS: tuple[tuple[str, Callable, float], ...] = (
 
 
 def ours(duration_s: float) -> dict[str, np.ndarray]:
-    """qualify on the same loop: prescribed actuator, manoeuvre, 10 Nm/deg, AFSMC."""
+    """qualify on the same loop: prescribed actuator, manoeuvre, 10 Nm/deg, AFSMC, on the
+    ideal-sensing rig (``Rig.ideal()``), the one the plainly written peers implement: no
+    sensor models, delay or amplifier lag (they agree with it to about 1e-11 Nm)."""
     scenario = Scenario(
         duration_s=duration_s,
         actuator="prescribed",
         profile=ManoeuvreProfile(),
         load=ProportionalLoad(gradient_Nm_per_deg=10.0),
     )
-    signals = simulate(Rig(), AdaptiveFuzzySlidingMode(), scenario).signals
+    signals = simulate(Rig.ideal(), AdaptiveFuzzySlidingMode(), scenario).signals
     return {c: signals[c].to_numpy() for c in ("time_s", "torque_load_Nm", "torque_ref_Nm")}
 
 
