@@ -19,7 +19,7 @@ Writes ``bench/results.json`` and prints a table. Measured now:
 - ``dask_overhead_per_run_s``: a 100-run campaign of 1 s runs (no logging) on
   a 2-worker Dask LocalCluster against the local 2-process pool, wall time
   difference per run (cluster start-up excluded).
-- ``peers``: the reference loop of issue 7 (seed rig, prescribed actuator,
+- ``peers``: the reference loop of issue 7 (seed rig with ideal sensing, prescribed actuator,
   AFSMC, 10 kHz, 10 s manoeuvre) in qualify and in plain peers (pure Python
   RK4, scipy solve_ivp RK45 and LSODA between control samples, python-control
   over 1 s extrapolated to 10 s); ``speedup_vs_solve_ivp_rk45``. The peers
