@@ -403,35 +403,30 @@ def evaluate(
     a metric that cannot be computed gives an ``error`` verdict."""
     metric = METRICS[metric_name]
     context = replace(context, reading=reading)
+
+    def without_value(verdict: str, message: str, time_s: float | None = None) -> CriterionResult:
+        return CriterionResult(
+            criterion_id,
+            metric_name,
+            metric.unit,
+            limit,
+            None,
+            None,
+            verdict,
+            time_s,
+            message,
+            reading,
+        )
+
     try:
         result = metric.compute(window(signals, start_s, end_s), context)
     except EvaluationError as exc:
-        return CriterionResult(
-            criterion_id,
-            metric_name,
-            metric.unit,
-            limit,
-            None,
-            None,
-            ERROR,
-            message=str(exc),
-            reading=reading,
-        )
+        return without_value(ERROR, str(exc))
     value = result.value
     if not math.isfinite(value):  # stored as null with the reason: results are strict JSON
         beyond = (value > 0) == (metric.sense == "max")  # +inf of a max metric, -inf of a min
-        return CriterionResult(
-            criterion_id,
-            metric_name,
-            metric.unit,
-            limit,
-            None,
-            None,
-            FAIL if beyond and not math.isnan(value) else ERROR,
-            result.time_s,
-            result.note or f"the {metric_name} is {value}",
-            reading,
-        )
+        verdict = FAIL if beyond and not math.isnan(value) else ERROR
+        return without_value(verdict, result.note or f"the {metric_name} is {value}", result.time_s)
     margin, verdict = judge_value(metric_name, limit, value)
     return CriterionResult(
         criterion_id,
