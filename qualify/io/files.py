@@ -12,6 +12,8 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, BinaryIO
 
+from qualify.errors import OutputError
+
 _UMASK = os.umask(0)
 os.umask(_UMASK)
 
@@ -87,3 +89,19 @@ def matches_entry(path: Path, entry: dict[str, Any]) -> bool:
 def read_json(path: Path) -> Any:
     """The JSON document at path."""
     return json.loads(path.read_text(encoding="utf-8"))
+
+
+def verified_run_file(run_dir: Path, record: dict[str, Any], name: str) -> Path | None:
+    """A run's file as its record lists it (None if the run has none), after checking its
+    size and SHA-256: a damaged or replaced file is refused, never shown as the run's."""
+    entry = record.get("files", {}).get(name)
+    if entry is None:
+        return None
+    path = run_dir / name
+    if not matches_entry(path, entry):
+        raise OutputError(
+            f"{path}: missing, or its size or SHA-256 is not what the run's result.json "
+            "recorded; run the campaign again with qualify run --resume (it runs damaged "
+            "runs again)"
+        )
+    return path

@@ -31,7 +31,7 @@ from qualify.campaign.loader import CampaignError, LoadedCampaign, load_campaign
 from qualify.control import OpenLoop
 from qualify.errors import OutputError
 from qualify.evaluate.criteria import worst_verdict
-from qualify.io.files import matches_entry, write_json
+from qualify.io.files import verified_run_file, write_json
 from qualify.processes import worker_pool
 from qualify.run.executor import campaign_document, configuration_of, warm_up
 from qualify.run.lock import folder_lock
@@ -143,23 +143,17 @@ def rejudge_run(spec: dict[str, Any], run_dir: str, old: dict[str, Any]) -> tupl
     judged = {"criteria_sha256": spec["criteria_sha256"]}
     if old.get("error"):  # the run did not complete: its criteria stay unevaluated
         return {**old, **error_record(spec, old["error"]), **judged}, False
-    files = old.get("files", {})
-    for name, entry in files.items():
-        if name in (SIGNALS_FILE, BASELINE_FILE) and not matches_entry(directory / name, entry):
-            raise OutputError(
-                f"{directory / name}: missing, or its size or SHA-256 is not what the run's "
-                "result.json recorded; run the campaign again with qualify run --resume "
-                "(it runs damaged runs again)"
-            )
+    signals_file = verified_run_file(directory, old, SIGNALS_FILE)
+    baseline_file = verified_run_file(directory, old, BASELINE_FILE)
     needs_baseline = any(c["metric"] == "surplus_suppression_pct" for c in data["criteria"])
     stored = (
         _full_rate(spec)
-        and SIGNALS_FILE in files
-        and (not needs_baseline or BASELINE_FILE in files)
+        and signals_file is not None
+        and (not needs_baseline or baseline_file is not None)
     )
     if stored:
-        signals = pd.read_parquet(directory / SIGNALS_FILE)
-        baseline = pd.read_parquet(directory / BASELINE_FILE) if needs_baseline else None
+        signals = pd.read_parquet(signals_file)
+        baseline = pd.read_parquet(baseline_file) if needs_baseline else None
         context = build(data)[4]
     else:
         rig, controller, scenario, options, context = build(data)

@@ -24,10 +24,9 @@ import numpy as np
 import pandas as pd
 
 from qualify import __version__
-from qualify.errors import OutputError
 from qualify.evaluate.criteria import METRICS
 from qualify.evaluate.metrics import phasor
-from qualify.io.files import atomic_write, matches_entry, read_json, sha256_of
+from qualify.io.files import atomic_write, read_json, sha256_of, verified_run_file
 from qualify.processes import worker_pool
 from qualify.rig.params import Rig, idealisations
 from qualify.shipped import TEMPLATES
@@ -189,9 +188,9 @@ def render_run_page(
     them back from the run's signals file.
     """
     run_dir = folder / "runs" / record["id"]
-    spec_file = verified_file(run_dir, record, "spec.json")
+    spec_file = verified_run_file(run_dir, record, "spec.json")
     spec = read_json(spec_file) if spec_file else {}
-    stored = verified_file(run_dir, record, SIGNALS_FILE) if signals is None else None
+    stored = verified_run_file(run_dir, record, SIGNALS_FILE) if signals is None else None
     if stored is not None:
         signals = pd.read_parquet(stored, columns=list(CHART_COLUMNS))
     charts = [] if signals is None else run_charts(signals, record, spec)
@@ -229,22 +228,6 @@ def render_run_page(
     _write(run_dir / "index.html", html, durable=False)  # rendered again by `qualify report`
 
 
-def verified_file(run_dir: Path, record: dict[str, Any], name: str) -> Path | None:
-    """A run's file as its record lists it (None if the run has none), after checking its
-    size and SHA-256: a damaged or replaced file is refused, never shown as the run's."""
-    entry = record.get("files", {}).get(name)
-    if entry is None:
-        return None
-    path = run_dir / name
-    if not matches_entry(path, entry):
-        raise OutputError(
-            f"{path}: missing, or its size or SHA-256 is not what the run's result.json "
-            "recorded; run the campaign again with qualify run --resume (it runs damaged "
-            "runs again)"
-        )
-    return path
-
-
 def _render_run_page_job(args: tuple[str, str, dict[str, Any]]) -> None:
     folder, campaign, record = args
     render_run_page(Path(folder), campaign, record)
@@ -280,8 +263,8 @@ def _bode(document: dict[str, Any], folder: Path) -> list[str]:
     settle_s = min(starts, default=0.0)
     by_controller: dict[str, list[tuple[float, complex]]] = {}
     for run in document["runs"]:
-        path = verified_file(folder / "runs" / run["id"], run, SIGNALS_FILE)
-        spec_path = verified_file(folder / "runs" / run["id"], run, "spec.json")
+        path = verified_run_file(folder / "runs" / run["id"], run, SIGNALS_FILE)
+        spec_path = verified_run_file(folder / "runs" / run["id"], run, "spec.json")
         if path is None or spec_path is None:
             continue
         frequency = read_json(spec_path)["torque_reference"]["frequency_Hz"]
