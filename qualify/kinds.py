@@ -261,6 +261,18 @@ class Family:
                 f"{fields[slot].__name__}, not {record.__name__}"
             )
 
+    def register_built_ins(
+        self, built_in: tuple[tuple[int, type, Any, str], ...], register: Any, bundle: type
+    ) -> None:
+        """Register each (number, class, step, slot) of the family's built-in table with
+        ``register`` (the family's own register function), checking each class's ``kind``
+        against its number, then :meth:`seal` the bundle."""
+        for number, cls, step, slot in built_in:
+            if cls.__dict__.get("kind") != number:
+                raise AssertionError(f"{cls.__name__}.kind is not {number} ({self.edit_here})")
+            register(cls, step, slot)
+        self.seal(bundle)
+
     def seal(self, bundle: type) -> None:
         """Declare the compiled bundle; check it against the kinds registered so far.
 

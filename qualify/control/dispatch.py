@@ -86,11 +86,7 @@ def _defaults(cls: type, *args: object):
     return lambda: instance.parameters(*args)
 
 
-for _number, _cls, _step, _slot in BUILT_IN:
-    if _cls.__dict__.get("kind") != _number:
-        raise AssertionError(f"{_cls.__name__}.kind is not {_number} (qualify/control/dispatch.py)")
-    register_controller(_cls, _step, _slot)
-CONTROLLERS.seal(ControllerBundle)
+CONTROLLERS.register_built_ins(BUILT_IN, register_controller, ControllerBundle)
 
 
 def controller_argument(controller: TorqueController, control_period_s: float):

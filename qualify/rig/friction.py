@@ -259,11 +259,7 @@ def register_friction(cls: type[FrictionModel], step, slot: str | None = None) -
     return FRICTION.register(number, name, cls.record, step, slot, owner, example=example)
 
 
-for _number, _cls, _step, _slot in BUILT_IN:
-    if _cls.__dict__.get("kind") != _number:
-        raise AssertionError(f"{_cls.__name__}.kind is not {_number} (qualify/rig/friction.py)")
-    register_friction(_cls, _step, _slot)
-FRICTION.seal(FrictionBundle)
+FRICTION.register_built_ins(BUILT_IN, register_friction, FrictionBundle)
 
 
 def friction_argument(model: FrictionModel) -> Any:
