@@ -10,8 +10,4 @@ import os
 for _variable in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_variable, "1")
 
-from qualify._compile_cache import use_source_keyed_cache  # noqa: E402
-
 __version__ = "0.1.0"
-
-use_source_keyed_cache()

@@ -3,25 +3,64 @@
 Numba invalidates a cached function when its own file changes, but not when a
 function it calls (and inlined) in another module changes, so a stale kernel
 could be loaded after an edit or an upgrade. We therefore point numba's cache
-at a directory named after a hash of all of qualify's sources: any change to
-any module gives a fresh cache. Set NUMBA_CACHE_DIR yourself to override.
+at a directory named after a hash of the sources compiled code can depend on:
+every module that uses numba (or ``qualify.jit``) and every qualify module those
+import, transitively (found by reading their import lines). A change to any of
+them gives a fresh cache; a change elsewhere (campaigns, criteria, outputs, the
+command line) keeps it. Set NUMBA_CACHE_DIR yourself to override.
 """
 
 from __future__ import annotations
 
 import hashlib
 import os
+import re
 import sys
 from pathlib import Path
 
 _PACKAGE = Path(__file__).resolve().parent
+_COMPILED = re.compile(r"^[ \t]*(?:from|import) (?:numba\b|qualify\.jit\b)", re.M)
+_FROM = re.compile(r"^[ \t]*from (qualify(?:\.\w+)*) import (\([^)]*\)|[^\n]*)", re.M)
+_IMPORT = re.compile(r"^[ \t]*import (qualify(?:\.\w+)*)", re.M)
 
 
-def source_hash() -> str:
-    """SHA-256 (first 16 hex digits) over the package's Python sources and their paths."""
+def _imported(source: str) -> set[str]:
+    """The qualify modules a source imports (``from qualify.x import y`` may import the
+    module ``qualify.x.y``), with their parent packages."""
+    modules = set(_IMPORT.findall(source))
+    for module, names in _FROM.findall(source):
+        modules.add(module)
+        for name in re.sub(r"#[^\n]*", "", names).strip("()").split(","):
+            name = name.split(" as ")[0].strip()
+            if name:
+                modules.add(f"{module}.{name}")
+    parents = {".".join(m.split(".")[:i]) for m in modules for i in range(1, m.count(".") + 1)}
+    return modules | parents
+
+
+def compiled_sources(package: Path = _PACKAGE) -> list[Path]:
+    """The sources compiled code can depend on: modules using numba and what they import."""
+    files = {}
+    for path in package.rglob("*.py"):
+        parts = path.relative_to(package.parent).with_suffix("").parts
+        files[".".join(parts[:-1] if parts[-1] == "__init__" else parts)] = path
+    texts = {path: path.read_text() for path in files.values()}
+    pending = [path for path, text in texts.items() if "numba" in text or "jit" in text]
+    pending = [path for path in pending if _COMPILED.search(texts[path])]
+    found: set[Path] = set()
+    while pending:
+        path = pending.pop()
+        if path not in found:
+            found.add(path)
+            pending += [files[m] for m in _imported(texts[path]) if m in files]
+    return sorted(found)
+
+
+def source_hash(package: Path = _PACKAGE) -> str:
+    """SHA-256 (first 16 hex digits) over the compiled code's sources and their paths."""
     digest = hashlib.sha256()
-    for path in sorted(_PACKAGE.rglob("*.py")):
-        digest.update(str(path.relative_to(_PACKAGE)).encode())
+    for path in compiled_sources(package):
+        digest.update(str(path.relative_to(package)).encode())
         digest.update(path.read_bytes())
     return digest.hexdigest()[:16]
 

@@ -5,6 +5,7 @@
     qualify judge DIR [--campaign FILE] [--jobs N]
     qualify view DIR [--run ID]
     qualify report DIR
+    qualify compare A B [--out DIR] [--margin-tolerance PCT] [--run-pages N]
     qualify init NAME
     qualify schema
     qualify list
@@ -28,7 +29,7 @@ import time
 from pathlib import Path
 
 from qualify import __version__
-from qualify.errors import QualifyError
+from qualify.errors import PluginError, QualifyError
 
 EXIT_PASS, EXIT_FAIL, EXIT_INVALID, EXIT_INTERRUPTED, EXIT_TERMINATED = 0, 1, 2, 130, 143
 
@@ -124,7 +125,7 @@ def _validate(args: argparse.Namespace) -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from qualify.evaluate.criteria import PASS
+    from qualify.evaluate.criteria import ERROR, FAIL, PASS
     from qualify.run.executor import run_campaign
 
     campaigns = _load_all(args, args.out)  # everything is validated before anything runs
@@ -132,6 +133,16 @@ def _run(args: argparse.Namespace) -> int:
     from qualify.run.dask_executor import SCHEDULER_ENV
 
     scheduler = args.scheduler or os.environ.get(SCHEDULER_ENV)
+    dask = [
+        str(c.path)
+        for c, _, _ in campaigns
+        if (args.executor or c.campaign.execution.executor) == "dask"
+    ]
+    if args.plugin and dask:
+        raise PluginError(
+            f"{', '.join(dask)}: plug-ins reach the local executor's forked workers only; "
+            "run with --executor local"
+        )
     status = EXIT_PASS
     summary: list[tuple[str, str, str, str, str]] = []
     for loaded, specs, _ in campaigns:
@@ -151,7 +162,7 @@ def _run(args: argparse.Namespace) -> int:
         )
         counts = outcome.counts
         resumed = f", {outcome.skipped} resumed" if outcome.skipped else ""
-        tally = f"{counts['pass']} pass, {counts['fail']} fail, {counts['error']} error{resumed}"
+        tally = f"{counts[PASS]} pass, {counts[FAIL]} fail, {counts[ERROR]} error{resumed}"
         elapsed = time.perf_counter() - start
         verdict = outcome.verdict.upper()
         print(f"{outcome.name}: {verdict} ({tally}; {elapsed:.1f} s) -> {outcome.folder}")
@@ -238,6 +249,39 @@ def _report(args: argparse.Namespace) -> int:
     return EXIT_PASS
 
 
+MAX_PRINTED_REGRESSIONS = 30  # the rest are in comparison.json and on its page
+
+
+def _compare(args: argparse.Namespace) -> int:
+    from qualify.run.compare import compare_folders
+
+    comparison, out = compare_folders(
+        args.a, args.b, args.out, args.margin_tolerance, args.run_pages
+    )
+    regressions = comparison["regressions"]
+    for regression in regressions[:MAX_PRINTED_REGRESSIONS]:
+        print(f"regression: {regression['message']}")
+    if len(regressions) > MAX_PRINTED_REGRESSIONS:
+        more = len(regressions) - MAX_PRINTED_REGRESSIONS
+        print(f"regression: ... and {more} more (all in {out / 'comparison.json'})")
+    for note in comparison["notes"]:
+        print(f"qualify: warning: {note}", file=sys.stderr)
+    runs = comparison["runs"]
+    unmatched = (
+        f"; unmatched: {len(runs['only_a'])} only in A, {len(runs['only_b'])} only in B"
+        if runs["only_a"] or runs["only_b"]
+        else ""
+    )
+    outcome = "B REGRESSES" if comparison["regressed"] else "no regression"
+    verdict = comparison["verdict"]
+    print(
+        f"{args.a} -> {args.b}: {verdict['a'].upper()} -> {verdict['b'].upper()}, {outcome} "
+        f"({len(regressions)} regression(s); {runs['matched']} run(s) matched, "
+        f"{runs['changed']} changed{unmatched}) -> {out / 'index.html'}"
+    )
+    return EXIT_FAIL if comparison["regressed"] else EXIT_PASS
+
+
 def _schema(args: argparse.Namespace) -> int:
     import json
 
@@ -246,9 +290,9 @@ def _schema(args: argparse.Namespace) -> int:
 
         print(render_reference(), end="")
         return EXIT_PASS
-    from qualify.campaign.schema import Campaign
+    from qualify.campaign.json_schema import campaign_json_schema
 
-    print(json.dumps(Campaign.model_json_schema(by_alias=True), indent=2))
+    print(json.dumps(campaign_json_schema(), indent=2))
     return EXIT_PASS
 
 
@@ -290,6 +334,14 @@ def _cost_arguments(parser: argparse.ArgumentParser) -> None:
 def _parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="qualify", description=__doc__.splitlines()[0])
     parser.add_argument("--version", action="version", version=f"qualify {__version__}")
+    parser.add_argument(
+        "--plugin",
+        action="append",
+        default=[],
+        metavar="MODULE",
+        help="import a plug-in first (a .py file or a module name; repeatable): "
+        "see docs/extending.md",
+    )
     commands = parser.add_subparsers(dest="command", required=True)
 
     run = commands.add_parser("run", help="run campaigns and write their results")
@@ -338,6 +390,34 @@ def _parser() -> argparse.ArgumentParser:
     report.add_argument("--jobs", type=int, default=None, help="worker processes (all cores)")
     report.set_defaults(handler=_report)
 
+    compare = commands.add_parser(
+        "compare", help="compare two campaign folders (A before, B after); exit 1 if B regresses"
+    )
+    compare.add_argument("a", type=Path, metavar="A", help="<out>/<campaign> before")
+    compare.add_argument("b", type=Path, metavar="B", help="<out>/<campaign> after")
+    compare.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="output folder (./compare-<A's campaign>[-vs-<B's campaign>])",
+    )
+    compare.add_argument(
+        "--margin-tolerance",
+        type=float,
+        default=1.0,
+        metavar="PCT",
+        help="a margin may shrink by this %% of its limit before B regresses (1)",
+    )
+    compare.add_argument(
+        "--run-pages",
+        type=int,
+        default=50,
+        metavar="N",
+        help="changed runs given a page with their signals overlaid (50)",
+    )
+    compare.set_defaults(handler=_compare)
+
     view = commands.add_parser("view", help="open a campaign's Rerun recording in the viewer")
     view.add_argument("folder", type=Path, metavar="DIR", help="<out>/<campaign>")
     view.add_argument("--run", help="open this run's own recording")
@@ -380,6 +460,11 @@ def main(argv: list[str] | None = None) -> int:
         if getattr(args, "jobs", None) is not None and args.jobs < 1:
             print("qualify: error: --jobs: expected a whole number >= 1", file=sys.stderr)
             return EXIT_INVALID
+        if args.plugin:
+            from qualify.plugins import load_plugin
+
+            for plugin in args.plugin:
+                load_plugin(plugin)
         status = args.handler(args)
         # an interrupt swallowed inside a library (while numba loads its cache, say) still
         # must not end as a pass

@@ -29,3 +29,7 @@ class SimulationDiverged(QualifyError):
 
 class OutputError(QualifyError):
     """A campaign's output folder is missing, damaged, or written by another format."""
+
+
+class PluginError(QualifyError):
+    """A plug-in (``qualify --plugin``) cannot be found, fails to import or registers badly."""

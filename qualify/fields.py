@@ -12,6 +12,23 @@ Positive = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
 NonNegative = Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
 
 
+def given_in_json(key: str, schema: dict[str, Any], **more: dict[str, Any]) -> dict[str, Any]:
+    """JSON Schema (for a model's ``json_schema_extra`` rules): a mapping in which ``key``,
+    and each of ``more``, is present and holds its schema, which says what counts as given
+    (for most keys a null is as good as absent)."""
+    keys = {key: schema, **more}
+    return {"type": "object", "required": list(keys), "properties": keys}
+
+
+def only_one_in_json(first: str, second: str, given: dict[str, Any]) -> dict[str, Any]:
+    """JSON Schema: ``second`` is absent or null when ``first`` is given (``given`` says what
+    counts), reported at ``second``."""
+    return {"if": given_in_json(first, given), "then": {"properties": {second: {"type": "null"}}}}
+
+
+NUMBER_IN_JSON = {"type": "number"}
+
+
 def _admits_numbers_only(annotation: Any) -> bool:
     """Whether a field's type takes numbers but not booleans (``float``, ``int | None``)."""
     kinds = set()

@@ -11,9 +11,13 @@ from __future__ import annotations
 import types
 from collections.abc import Callable
 
-from numba import njit
-from numba.core import cgutils
-from numba.extending import intrinsic
+from qualify._compile_cache import use_source_keyed_cache
+
+use_source_keyed_cache()  # before numba compiles anything: every compiled function comes from here
+
+from numba import njit  # noqa: E402
+from numba.core import cgutils  # noqa: E402
+from numba.extending import intrinsic  # noqa: E402
 
 
 def jit(function: Callable) -> Callable:

@@ -7,9 +7,10 @@ import ctypes
 import multiprocessing
 import signal
 import sys
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from contextlib import contextmanager
+from typing import Any
 
 _PR_SET_PDEATHSIG = 1
 
@@ -47,3 +48,28 @@ def worker_pool(jobs: int) -> Iterator[ProcessPoolExecutor]:
             process.join()
         raise
     pool.shutdown()
+
+
+def _call(packed: tuple[Callable[..., Any], tuple[Any, ...]]) -> Any:
+    function, arguments = packed
+    return function(*arguments)
+
+
+def map_in_workers(
+    function: Callable[..., Any],
+    arguments: Sequence[tuple[Any, ...]],
+    jobs: int,
+    serial_below: int = 2,
+    before_fork: Callable[[], Any] | None = None,
+) -> list[Any]:
+    """``[function(*a) for a in arguments]``, in order: on ``jobs`` forked workers, or in
+    this process for one job or fewer than ``serial_below`` calls (a pool costs more than
+    it saves there). ``before_fork`` runs first when a pool is used (load what the workers
+    should inherit)."""
+    if jobs <= 1 or len(arguments) < serial_below:
+        return [function(*a) for a in arguments]
+    if before_fork is not None:
+        before_fork()
+    chunksize = max(1, len(arguments) // (8 * jobs))
+    with worker_pool(jobs) as pool:
+        return list(pool.map(_call, [(function, a) for a in arguments], chunksize=chunksize))

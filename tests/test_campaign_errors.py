@@ -80,7 +80,7 @@ CASES = [
         "unknown-metric",
         "metric: torque_rms_pct",
         "metric: torque_rms",
-        r":15: criteria\[0\]\.metric: Input should be",
+        r":15: criteria\[0\]\.metric: unknown metric 'torque_rms' \(did you mean",
     ),
     (
         "out-of-range",
@@ -89,6 +89,12 @@ CASES = [
         r":8: profiles\.sine\.frequency_Hz: .*greater than 0.*-1",
     ),
     ("negative-seed", "seed: 3", "seed: -3", r":4: seed: .*greater than or equal to 0"),
+    (
+        "profile-without-type",
+        "{type: sine, amplitude_deg: 3",
+        "{amplitude_deg: 3",
+        r":8: profiles\.sine: required key missing: type$",
+    ),
     (
         "unknown-controller-type",
         "{type: afsmc}",
@@ -131,6 +137,13 @@ CASES = [
         "profile: [sine]",
         "rig.shaft.stifness: [1, 2]",
         r":18: matrix\.rig\.shaft\.stifness: no parameter 'stifness' \(did you mean",
+    ),
+    (
+        "matrix-bad-controller-path",
+        "profile: [sine]",
+        "controller.lambda_1: [1, 2]",
+        r":18: matrix\.controller\.lambda_1: in controller 'afsmc': no parameter 'lambda_1' "
+        r"\(did you mean 'lambda_1_per_s'\?\)$",
     ),
     (
         "matrix-bad-value",
@@ -180,6 +193,20 @@ CASES = [
         "monte_carlo: {runs: 2, dispersions: {rig.shaft.stiffness_Nm_per_rad: {distribution: normal}}}\nmatrix:",
         r":17: monte_carlo\.dispersions\.rig\.shaft\.stiffness_Nm_per_rad: a normal dispersion needs exactly one of sigma, sigma_pct",
     ),
+    (  # a dispersion path gets the suggestion a matrix axis and rig.set get
+        "dispersion-bad-path",
+        "matrix:",
+        "monte_carlo: {runs: 2, dispersions: {rig.shaft.stifness: {distribution: normal, sigma: 1}}}\nmatrix:",
+        r":17: monte_carlo\.dispersions\.rig\.shaft\.stifness: no parameter 'stifness' "
+        r"\(did you mean 'stiffness_Nm_per_rad'\?\)$",
+    ),
+    (
+        "dispersion-bad-load-path",
+        "matrix:",
+        "monte_carlo: {runs: 2, dispersions: {load.gradient: {distribution: normal, sigma: 1}}}\nmatrix:",
+        r":17: monte_carlo\.dispersions\.load\.gradient: no parameter 'gradient' "
+        r"\(did you mean 'gradient_Nm_per_deg'\?\)$",
+    ),
     (
         "dispersion-not-numeric",
         "matrix:",
@@ -196,7 +223,7 @@ CASES = [
         "double-ten-without-sine",
         "metric: torque_rms_pct, limit: 1.0",
         "metric: double_ten_phase_lag_deg, limit: 10",
-        r"criteria TT-1: double-ten metrics need a torque_reference",
+        r":15: criteria\[0\]\.metric: double-ten metrics need a torque_reference",
     ),
     (
         "storage-rate",

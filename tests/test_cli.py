@@ -37,7 +37,7 @@ def test_a_shipped_campaign_by_name(capsys, tmp_path: Path, monkeypatch) -> None
     monkeypatch.chdir(tmp_path)  # no such file here: the name is looked up
     assert main(["validate", "case-study", "aero_recorded"]) == 0
     out = capsys.readouterr().out.splitlines()
-    assert re.search(r"case_study\.yaml: ok, 1 run\(s\), 10 s simulated; about", out[0])
+    assert re.search(r"case_study\.yaml: ok, 1 run\(s\), 10 s simulated; (about|under)", out[0])
     assert "aero_recorded.yaml: ok, 4 run(s), 48 s simulated" in out[1]  # rig, profiles, table
     assert main(["validate", "no-such-campaign"]) == 2
     assert "no-such-campaign: campaign file not found" in capsys.readouterr().err

@@ -12,7 +12,8 @@ import pytest
 
 from qualify.campaign.quantities import QuantityError, to_unit
 from qualify.cli import main
-from qualify.evaluate.criteria import METRICS, RunContext, evaluate
+from qualify.evaluate.criteria import evaluate, frequency_response
+from qualify.evaluate.metrics import METRICS, RunContext
 
 T = np.arange(0, 2.0, 1e-3)
 
@@ -105,6 +106,35 @@ def test_double_ten_metrics_of_a_known_response() -> None:
     context = RunContext(reference_frequency_Hz=f)
     assert value("double_ten_gain_error_pct", signals, context) == pytest.approx(5.0, rel=1e-6)
     assert value("double_ten_phase_lag_deg", signals, context) == pytest.approx(7.0, rel=1e-6)
+
+
+def test_a_runs_frequency_response_is_taken_over_its_double_ten_window() -> None:
+    """Gain 0.95 and 7 deg of lag after 1 s, gain 0.5 before: the response stored with the
+    run's results is the double-ten criterion's (its window and reading), the whole run as
+    measured without one, and none without a sinusoidal torque reference."""
+    f = 10.0
+    reference = 10 * np.sin(2 * np.pi * f * T)
+    settled = 9.5 * np.sin(2 * np.pi * f * T - math.radians(7.0))
+    signals = frame(
+        torque_ref_Nm=reference,
+        torque_load_Nm=np.where(T >= 1.0, settled, 0.5 * reference),
+        torque_meas_Nm=reference,
+    )
+    context = RunContext(reference_frequency_Hz=f)
+    double_ten = {"metric": "double_ten_phase_lag_deg", "start_s": 1.0, "end_s": None}
+    response = frequency_response(
+        [{"metric": "torque_rms_pct"}, {**double_ten, "reading": "true"}], signals, context
+    )
+    assert response["frequency_Hz"] == f
+    assert response["gain"] == pytest.approx(0.95, rel=1e-9)
+    assert response["phase_deg"] == pytest.approx(-7.0, rel=1e-9)
+    assert (response["window_s"], response["reading"]) == ([1.0, None], "true")
+    measured = frequency_response([], signals, context)
+    assert measured["gain"] == pytest.approx(1.0, rel=1e-9)
+    assert (measured["window_s"], measured["reading"]) == ([0.0, None], "measured")
+    assert frequency_response([], signals, NO_CONTEXT) is None
+    silent = frame(torque_ref_Nm=np.zeros_like(T), torque_meas_Nm=reference)
+    assert frequency_response([], silent, context) is None  # no reference to divide by
 
 
 def test_suppression_effort_and_saturation() -> None:

@@ -1,16 +1,21 @@
-"""The plug-in contract of docs/extending.md: kinds added from outside the package.
+"""The plug-in contract of docs/extending.md: kinds and outputs added from outside the package.
 
 A temporary module (written here, imported like a user's) adds a torque
 controller kind (proportional on the torque error) and a friction model kind
 (viscous only) without editing qualify; simulate() runs each, and the
 numbers are checked exactly against what the kinds compute. The registry's
 checks (unique numbers and names, plain records, bundle slots, field counts)
-are checked on modules that break them.
+are checked on modules that break them. Recipe 3's metric (loaded with
+`qualify --plugin`) and recipe 4's sink (a CSV of every run's criteria), their
+code read from docs/extending.md itself, run through a campaign and a
+re-judgement.
 """
 
 from __future__ import annotations
 
+import csv
 import importlib.util
+import json
 import sys
 import textwrap
 from pathlib import Path
@@ -19,6 +24,8 @@ from typing import NamedTuple
 import numpy as np
 import pytest
 
+from qualify.campaign.expand import expand
+from qualify.campaign.loader import load_campaign
 from qualify.control import PidFeedforward
 from qualify.control.dispatch import ControllerBundle, builtin_controller_step, controller_argument
 from qualify.control.interface import CONTROLLERS, N_MEASUREMENTS
@@ -32,7 +39,13 @@ from qualify.rig.friction import (
     builtin_friction_step,
     friction_argument,
 )
+from qualify.run.executor import run_campaign
+from qualify.run.judge import judge_folder
 from qualify.sim import Scenario, simulate
+from qualify.sinks.outputs import output_files, register_output, unregister_output
+from tests.campaign_files import write_small
+
+ROOT = Path(__file__).resolve().parent.parent
 
 PLUGIN = '''
 from typing import ClassVar, Literal, NamedTuple
@@ -318,3 +331,124 @@ def test_records_are_built_with_their_fields_checked() -> None:
         make_record(Pair, float("nan"), 2)
     with pytest.raises(KindError, match=r"Pair\.steps: expected a whole number"):
         make_record(Pair, 1.0, 2.5)
+
+
+BIAS_CAMPAIGN = """\
+campaign: {name: bias, description: A plug-in metric judged in a campaign.}
+simulation: {duration_s: 0.6}
+actuator: coupled
+profiles: {sine: {type: sine, amplitude_deg: 3, frequency_Hz: 2}}
+loads: {spring: {type: proportional, gradient_Nm_per_deg: 8}}
+controllers: {afsmc: {type: afsmc}}
+criteria:
+  - {id: TB-1, metric: torque_bias_Nm, limit: 50 mNm, window: {start_s: 0.2}}
+  - {id: TT-1, metric: torque_rms_pct, limit: 5, window: {start_s: 0.2}}
+"""
+
+
+def test_a_plugin_metric_is_judged_in_a_campaign(tmp_path: Path, capsys) -> None:
+    """Recipe 3: a metric from a module loaded with --plugin, through run, judge, report."""
+    import hashlib
+    import json
+
+    import pandas as pd
+
+    from qualify.cli import main
+    from qualify.evaluate.metrics import METRICS
+
+    plugin = tmp_path / "bias_metric.py"
+    plugin.write_text(_recipe_code("Recipe 3"))  # the module as docs/extending.md gives it
+    campaign = tmp_path / "bias.yaml"
+    campaign.write_text(BIAS_CAMPAIGN)
+    out = tmp_path / "out"
+    try:
+        assert main(["validate", str(campaign)]) == 2  # without the plug-in: refused
+        assert "unknown metric 'torque_bias_Nm'" in capsys.readouterr().err
+        argv = ["--plugin", str(plugin), "run", str(campaign), "--out", str(out)]
+        assert main([*argv, "--jobs", "2", "--no-rerun"]) == 0
+        folder = out / "bias"
+        document = json.loads((folder / "results.json").read_text())
+        (run,) = document["runs"]
+        signals = pd.read_parquet(folder / "runs" / run["id"] / "signals.parquet")
+        window = signals[signals.time_s >= 0.2 - 1e-12]
+        expected = abs(float((window.torque_meas_Nm - window.torque_ref_Nm).mean()))
+        bias = next(c for c in run["criteria"] if c["id"] == "TB-1")
+        assert bias["value"] == pytest.approx(expected, rel=1e-12) and expected > 0
+        assert (bias["unit"], bias["limit"], bias["verdict"]) == ("Nm", 0.05, "pass")
+        (loaded,) = document["provenance"]["plugins"]
+        assert loaded["sha256"] == hashlib.sha256(plugin.read_bytes()).hexdigest()
+        assert "torque_bias_Nm" in (folder / "index.html").read_text()
+        capsys.readouterr()
+        assert main(["--plugin", str(plugin), "judge", str(folder), "--jobs", "1"]) == 0
+        judged = json.loads((folder / "results.json").read_text())
+        assert judged["runs"][0]["criteria"] == run["criteria"]
+        assert judged["provenance"]["judgements"][0]["plugins"] == [loaded]
+        twice = tmp_path / "twice.py"
+        twice.write_text(plugin.read_text())
+        assert main(["--plugin", str(twice), "validate", str(campaign)]) == 2
+        error = capsys.readouterr().err
+        assert f"--plugin {twice}" in error and "'torque_bias_Nm': the name is taken" in error
+        assert main(["--plugin", str(tmp_path / "none.py"), "list"]) == 2
+        assert "no such file" in capsys.readouterr().err
+    finally:
+        METRICS.pop("torque_bias_Nm", None)
+
+
+def _recipe_code(title: str) -> str:
+    """The first Python block of a recipe in docs/extending.md, as a reader copies it."""
+    section = (ROOT / "docs" / "extending.md").read_text().split(f"## {title}", 1)[1]
+    return section.split("```python\n", 1)[1].split("```", 1)[0]
+
+
+@pytest.fixture
+def criteria_sink(tmp_path):
+    """Recipe 4's module, imported from a file outside the package; unregistered after."""
+    module = _import(tmp_path / "my_sink.py", _recipe_code("Recipe 4"), "my_sink")
+    yield module
+    unregister_output("criteria.csv")
+    del sys.modules["my_sink"]
+
+
+def _criteria_rows(folder: Path) -> tuple[list[list[str]], list[list[str]]]:
+    """criteria.csv's rows, and the rows results.json says it should hold."""
+    with (folder / "criteria.csv").open(newline="") as handle:
+        written = list(csv.reader(handle))
+    document = json.loads((folder / "results.json").read_text())
+    keys = ("metric", "value", "limit", "margin", "unit", "verdict")
+    expected = [
+        [run["id"], c["id"], *("" if c[k] is None else str(c[k]) for k in keys)]
+        for run in document["runs"]
+        for c in run["criteria"]
+    ]
+    return written, expected
+
+
+def test_a_sink_writes_its_output_for_every_campaign_and_judgement(
+    tmp_path: Path, criteria_sink
+) -> None:
+    """Recipe 4: run and judge write the registered output from the results document."""
+    assert output_files() == ["junit.xml", "criteria.csv", "results.json"]
+    path = write_small(tmp_path, runs=1, duration=0.3)
+    loaded = load_campaign(path)
+    run_campaign(loaded, expand(loaded), tmp_path / "out", progress=False, rerun=False)
+    folder = tmp_path / "out" / "small"
+    written, expected = _criteria_rows(folder)
+    assert written[0] == list(criteria_sink.COLUMNS)
+    assert written[1:] == expected and len(expected) == 2 * 3  # 2 runs x 3 criteria
+    assert {row[-1] for row in written[1:] if row[1] == "PT-1"} == {"fail"}  # 0.52 deg
+
+    path.write_text(path.read_text().replace("limit: 0.5 deg", "limit: 1 deg"))
+    judge_folder(folder, path)
+    written, expected = _criteria_rows(folder)
+    assert written[1:] == expected  # written again, after results.json agreed
+    assert {row[-1] for row in written[1:] if row[1] == "PT-1"} == {"pass"}
+
+
+def test_an_output_needs_a_file_name_of_its_own() -> None:
+    def write(path, document):
+        pass
+
+    for name in ("results.json", "junit.xml", "runs", "../x.csv", "a/b.csv", ".hidden", ""):
+        with pytest.raises(ValueError, match="output"):
+            register_output(name, write)
+    assert output_files() == ["junit.xml", "results.json"]

@@ -121,5 +121,8 @@ def test_the_rig_chooses_its_friction_model() -> None:
     assert switched.with_overrides({"friction.model": "lugre"}) == Rig()
     with pytest.raises(ParameterError, match=r"friction\.model: unknown friction model, "):
         build_rig({"friction": {"model": "dahl"}})
-    with pytest.raises(ParameterError, match=r"friction\.sigma0_Nm_per_rad: Extra inputs"):
+    with pytest.raises(
+        ParameterError,
+        match=r"friction\.sigma0_Nm_per_rad: unknown key .*\(not a parameter of model 'coulomb_",
+    ):
         build_rig({"friction": {"model": "coulomb_viscous", "sigma0_Nm_per_rad": 1.0}})

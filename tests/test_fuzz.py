@@ -27,6 +27,7 @@ from hypothesis import HealthCheck, assume, event, given, settings
 from hypothesis import strategies as st
 from ruamel.yaml import YAML
 
+from qualify.campaign.json_schema import kinds_of
 from qualify.cli import main
 
 hypothesis_jsonschema = pytest.importorskip("hypothesis_jsonschema")
@@ -99,6 +100,31 @@ def _small(node: Any) -> Any:
     return node
 
 
+def _generable(node: Any) -> Any:
+    """The schema hypothesis-jsonschema generates from. A kind chosen by its ``type`` (``if``/
+    ``then`` on it in the schema, for validators' messages) as ``oneOf`` of the kinds, each
+    requiring its ``type``: the same documents, drawn directly instead of filtered. The rules
+    between keys (the other ``if``/``then``) are left out: hypothesis-jsonschema can only meet
+    them by filtering, too slowly; a campaign that breaks one is refused by validate, cleanly,
+    which is what the test checks."""
+    if isinstance(node, list):
+        return [_generable(item) for item in node]
+    if not isinstance(node, dict):
+        return node
+    node = dict(node)
+    kinds = kinds_of(node)
+    if kinds is not None:
+        node["oneOf"] = [{"$ref": ref} for ref in kinds]
+        del node["allOf"]
+    for key in ("if", "then", "else"):
+        node.pop(key, None)
+    if "allOf" in node:
+        node["allOf"] = [rule for rule in node["allOf"] if "if" not in rule]
+        if not node["allOf"]:
+            del node["allOf"]
+    return {key: _generable(value) for key, value in node.items()}
+
+
 def _memoised_jsonschema() -> None:
     """hypothesis-jsonschema builds the strategy of every object's members again at each draw
     (canonicalising and merging their schemas), 0.7 s a campaign here; built once, 20-50 ms.
@@ -122,7 +148,7 @@ def _memoised_jsonschema() -> None:
 
 _memoised_jsonschema()
 SCHEMA = json.loads((ROOT / "schema" / "campaign.schema.json").read_text())
-GENERATED = hypothesis_jsonschema.from_schema(_small(SCHEMA), allow_x00=False)
+GENERATED = hypothesis_jsonschema.from_schema(_small(_generable(SCHEMA)), allow_x00=False)
 
 
 def _scalar(value: Any) -> str:
@@ -362,10 +388,13 @@ TINY_S, TINY_RATE_HZ = 0.05, 2000.0
 
 
 def _tiny(document: Any) -> None:
-    """The shipped campaign shrunk to runs of 0.05 s at 2 kHz, at most two values an axis and
-    two Monte Carlo draws, its windows inside the run."""
+    """The shipped campaign shrunk to runs of 0.05 s at 2 kHz (the actuator's servo too: its
+    rate must divide the loop's), at most two values an axis and two Monte Carlo draws, its
+    windows inside the run."""
     simulation = document.setdefault("simulation", {})
     simulation["duration_s"], simulation["control_rate_Hz"] = TINY_S, TINY_RATE_HZ
+    rig = document.setdefault("rig", {})
+    rig["set"] = {**(rig.get("set") or {}), "actuator.servo.sample_rate_Hz": TINY_RATE_HZ}
     if "storage_rate_Hz" in simulation:
         simulation["storage_rate_Hz"] = TINY_RATE_HZ / 2
     for axis, values in document.get("matrix", {}).items():

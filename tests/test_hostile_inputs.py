@@ -263,38 +263,52 @@ criteria: [{{id: C, metric: control_effort_rms_V, limit: 5}}]
 """
 
 
-@pytest.mark.parametrize(
-    ("duration", "rate", "extra", "pattern"),
-    [
-        (
-            0.1,
-            10000,
-            "matrix: {" + ", ".join(f"controller.p{i}: {list(range(100))}" for i in range(4)) + "}",
-            r"100000000 runs, more than the cap of 100000",
-        ),
-        (
-            0.1,
-            10000,
-            "matrix: {controller.amplitude_V: " + str(list(range(1, 1001))) + "}\n"
-            "monte_carlo: {runs: 100000, dispersions: {controller.frequency_Hz: "
-            "{distribution: uniform, low: 4, high: 6}}}",
-            r"100000000 runs, more than the cap",
-        ),
-        (
-            1e9,
-            10000,
-            "",
-            r"[\d.]+ PB of memory \(1 worker\(s\) of [\d.]+ PB: 10000000000000 control periods",
-        ),
-        (
-            1.0,
-            1e9,
-            "",
-            r"[\d.]+ GB of memory \(1 worker\(s\) of [\d.]+ GB: 1000000000 control periods a run",
-        ),
-    ],
-    ids=["1e8-run-matrix", "1e5-draws-x-1e3-points", "duration-1e9-s", "rate-1e9-Hz"],
-)
+# (duration, control rate, more of the campaign, message pattern), refused by their cost
+RUNAWAY_CASES = [
+    (
+        0.1,
+        10000,
+        "matrix: {" + ", ".join(f"controller.p{i}: {list(range(100))}" for i in range(4)) + "}",
+        r"100000000 runs, more than the cap of 100000",
+    ),
+    (
+        0.1,
+        10000,
+        "matrix: {controller.amplitude_V: " + str(list(range(1, 1001))) + "}\n"
+        "monte_carlo: {runs: 100000, dispersions: {controller.frequency_Hz: "
+        "{distribution: uniform, low: 4, high: 6}}}",
+        r"100000000 runs, more than the cap",
+    ),
+    (
+        1e9,
+        10000,
+        "",
+        r"[\d.]+ PB of memory \(1 worker\(s\) of [\d.]+ PB: 10000000000000 control periods",
+    ),
+    (
+        1.0,
+        1e9,
+        "",
+        r"[\d.]+ GB of memory \(1 worker\(s\) of [\d.]+ GB: 1000000000 control periods a run",
+    ),
+]
+RUNAWAY_IDS = ["1e8-run-matrix", "1e5-draws-x-1e3-points", "duration-1e9-s", "rate-1e9-Hz"]
+
+
+@pytest.mark.parametrize("duration", ["1.7976931348623155e+304", "1e12"])
+def test_a_run_too_long_to_estimate_is_refused_naming_its_length(tmp_path, capsys, duration):
+    """Found by the fuzzer: 1.8e304 s overflowed the estimate (a traceback)."""
+    path = tmp_path / "c.yaml"
+    path.write_text(RUNAWAY.format(duration=duration, rate=10000, extra=""))
+    assert main(["validate", str(path)]) == 2
+    _one_error_line(
+        capsys,
+        r"c\.yaml:2: simulation\.duration_s: a run of [\d.e+]+ s at 10000 Hz is "
+        r"(inf|[\d.e+]+) control periods; expected at most 1e\+15 \(1e\+11 s at that rate\)",
+    )
+
+
+@pytest.mark.parametrize(("duration", "rate", "extra", "pattern"), RUNAWAY_CASES, ids=RUNAWAY_IDS)
 def test_a_runaway_campaign_is_refused_before_anything_runs(
     tmp_path: Path, capsys, duration, rate, extra, pattern
 ) -> None:

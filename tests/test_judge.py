@@ -114,7 +114,7 @@ def test_judge_refuses_a_changed_profile_file(tmp_path: Path, capsys) -> None:
     profile.write_text("time_s,theta_cmd_deg\n0,0\n0.1,1\n0.2,2\n0.3,1\n0.4,0\n")
     campaign = tmp_path / "recorded.yaml"
     campaign.write_text(
-        "campaign: {name: recorded}\nactuator: coupled\nsimulation: {control_rate_Hz: 2000}\n"
+        "campaign: {name: recorded}\nactuator: coupled\n"
         "profiles: {log: {type: recorded, file: cmd.csv}}\n"
         "loads: {spring: {type: proportional, gradient_Nm_per_deg: 5}}\n"
         "controllers: {afsmc: {type: afsmc}}\n"
@@ -123,6 +123,7 @@ def test_judge_refuses_a_changed_profile_file(tmp_path: Path, capsys) -> None:
     out = tmp_path / "out"
     main(["run", str(campaign), "--out", str(out), "--jobs", "1", "--no-rerun"])
     document = _results(out / "recorded")
+    assert document["runs"][0]["error"] is None  # it ran (and its profile file was read)
     entry = next(f for f in document["inputs"] if f["role"] == "profile")
     assert entry["sha256"] == hashlib.sha256(profile.read_bytes()).hexdigest()
     assert entry["size"] == profile.stat().st_size
@@ -152,7 +153,7 @@ def test_judge_under_edited_criteria_leaves_every_artefact_agreeing(small_run, c
     suite = ET.parse(folder / "junit.xml").getroot().find("testsuite")
     assert int(suite.get("failures")) >= 1
     page = (folder / "index.html").read_text()
-    assert "FAIL: criteria not met" in page and "&lt;= 1e-05 Nm" in page
+    assert "FAIL: criteria not met" in page and "≤ 1×10⁻⁵ Nm" in page
     assert 'id="judgements"' in page and "PASS &rarr; FAIL" in page
     for python in ("None", "True", "False"):  # the configuration reads as text, not Python
         assert f"<td>{python}</td>" not in page
@@ -190,3 +191,42 @@ def test_a_window_outside_the_run_is_rejected_before_running(tmp_path: Path, cap
     assert f"edited.yaml:{line}: criteria[0] (TT-1).window.start_s: 12 s is outside run" in message
     assert "lasts 0.4 s" in message
     shutil.rmtree(tmp_path / "out", ignore_errors=True)
+
+
+DOUBLE_TEN = """\
+campaign: {name: response, description: Two frequencies of the double-ten response.}
+actuator: locked
+simulation: {duration_s: 0.8}
+torque_reference: {type: sine, amplitude_Nm: 10, frequency_Hz: 10}
+controllers: {afsmc: {type: afsmc}}
+matrix: {torque_reference.frequency_Hz: [5, 40]}
+criteria:
+  - {id: DT-A, metric: double_ten_gain_error_pct, limit: 10, window: {start_s: 0.3}}
+  - {id: DT-P, metric: double_ten_phase_lag_deg, limit: 10 deg, window: {start_s: 0.3}}
+"""
+
+
+def test_the_stored_frequency_response_is_the_double_ten_criteria_s(tmp_path: Path) -> None:
+    """Each run's results hold T_L/T_r over the double-ten window: the same gain and phase as
+    its criteria, before and after judge moves the window; the campaign page plots them."""
+    campaign = tmp_path / "response.yaml"
+    campaign.write_text(DOUBLE_TEN)
+    out = tmp_path / "out"
+    assert main(["run", str(campaign), "--out", str(out), "--jobs", "1", "--no-rerun"]) == 0
+    folder = out / "response"
+
+    def check(start_s: float) -> None:
+        for record in _results(folder)["runs"]:
+            response = record["frequency_response"]
+            values = {c["id"]: c["value"] for c in record["criteria"]}
+            assert response["window_s"] == [start_s, None]
+            assert 100 * abs(response["gain"] - 1) == pytest.approx(values["DT-A"], rel=1e-12)
+            assert abs(response["phase_deg"]) == pytest.approx(values["DT-P"], rel=1e-12)
+        assert "Amplitude ratio |T_L / T_r|" in (folder / "index.html").read_text()
+
+    check(0.3)
+    frequencies = [r["frequency_response"]["frequency_Hz"] for r in _results(folder)["runs"]]
+    assert sorted(frequencies) == [5.0, 40.0]
+    later = _edited(campaign, "start_s: 0.3", "start_s: 0.5")
+    assert main(["judge", str(folder), "--campaign", str(later), "--jobs", "1"]) == 0
+    check(0.5)

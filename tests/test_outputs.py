@@ -15,7 +15,7 @@ import xmlschema
 
 from qualify.cli import main
 from qualify.io.files import file_entry, sha256_of
-from qualify.sim.signals import SIGNAL_NAMES
+from qualify.sim.signals import FLIGHT_NAMES, SIGNAL_NAMES
 from qualify.sinks.junit import class_part, write_junit
 from qualify.sinks.parquet import FORMAT_VERSION, read_metadata, read_run_signals
 from scripts.junit_schema import SCHEMA as SCHEMA_FILE
@@ -188,17 +188,18 @@ def _passing(run_id: str) -> dict:
     }
 
 
-@pytest.mark.parametrize("records", ["old", "new"])
-def test_errored_records_old_and_new_give_a_testcase_per_criterion(
-    tmp_path: Path, records: str
-) -> None:
-    """Old records of an errored run list no criteria, new ones one error per criterion."""
+def test_an_errored_record_gives_a_testcase_per_criterion(tmp_path: Path) -> None:
+    """The record of a run that did not complete holds one error per criterion (the
+    worker's error_record), each a testcase in error with the run's reason."""
+    from qualify.evaluate.criteria import not_evaluated
+
     error = "SimulationError: diverged at t = 0.1 s"
-    criteria = (
-        []
-        if records == "old"
-        else [{"id": k, "verdict": "error", "message": error, "value": None} for k in "AY"]
-    )
+    criteria = [
+        {**c, "message": error}
+        for c in not_evaluated(
+            [{"id": k, "metric": "torque_max_Nm", "limit": 0.3} for k in "AY"], ""
+        )
+    ]
     bad = {"id": "k=1.5e-06", "verdict": "error", "wall_s": 0.2, "error": error}
     document = _document([_passing("k=2.5"), {**bad, "criteria": criteria}], "error")
     write_junit(tmp_path / "junit.xml", document)
@@ -248,7 +249,7 @@ def test_every_runs_signals_read_as_one_table(tmp_path: Path) -> None:
     ).fetchone()[0]
     assert by_run == 2
     frame = pl.scan_parquet(glob).collect()
-    assert frame.height == 600 and frame.columns == list(SIGNAL_NAMES)
+    assert frame.height == 600 and frame.columns == [*SIGNAL_NAMES, *FLIGHT_NAMES]
     assert pl.read_parquet(glob).height == 600
     controllers = duckdb.sql(
         "select count(*) from read_parquet("
@@ -264,7 +265,7 @@ def test_every_runs_signals_read_as_one_table(tmp_path: Path) -> None:
         assert meta["file"] == "signals" and meta["run_index"] == str(run["index"])
         assert meta["units"]["torque_load_Nm"] == "Nm" and meta["units"]["time_s"] == "s"
         assert meta["units"]["omega_m_rad_s"] == "rad/s" and meta["units"]["current_limited"] == "1"
-        assert set(meta["units"]) == set(SIGNAL_NAMES) and all(meta["units"].values())
+        assert set(meta["units"]) == {*SIGNAL_NAMES, *FLIGHT_NAMES} and all(meta["units"].values())
         diag = read_metadata(run_dir / "controller.parquet")
         assert diag["run_id"] == run["id"] and diag["file"] == "controller"
         assert (

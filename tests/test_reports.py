@@ -3,8 +3,10 @@
 The browser is the one scripts/find_browser.py finds (the system's, else Playwright's cache).
 
 Each page loads from disk with no console errors and no request leaving the file system,
-shows its verdict, criterion table and plots, escapes user text, and prints to PDF.
-Screenshots are kept in test-artifacts/.
+shows its verdict, criterion table and plots, escapes user text, and prints to PDF. Every
+shipped campaign's pages hold no Python spelling of a value, and its report printed on A4
+and Letter keeps every column on the page; the Monte Carlo review names the parameter a
+metric follows. Screenshots and the printed PDFs are kept in test-artifacts/.
 """
 
 from __future__ import annotations
@@ -12,12 +14,19 @@ from __future__ import annotations
 import json
 import os
 import re
+import unicodedata
+from html.parser import HTMLParser
 from pathlib import Path
 
+import numpy as np
 import pytest
+from scipy.stats import spearmanr
 
 from qualify.cli import main
+from qualify.sinks.report import render_campaign_page
+from qualify.sinks.values import number
 from scripts.find_browser import find_browser
+from tests.campaign_files import write_small
 
 FOUND = find_browser()
 ARTIFACTS = Path(__file__).resolve().parent.parent / "test-artifacts"
@@ -203,3 +212,208 @@ def test_run_page_from_the_worker_equals_the_page_rendered_from_stored_signals(
     assert "<svg" in from_worker[0]
     for page, html in zip(pages, from_worker, strict=True):
         assert without_date(page.read_text()) == without_date(html)
+
+
+# ------------------------------------------------------------------ the shipped campaigns' pages
+
+SHIPPED = sorted((Path(__file__).resolve().parent.parent / "campaigns").glob("*.yaml"))
+# a Python spelling in a text node: None, True, nan, a tuple or list repr, an exponent as
+# Python writes it (1e-05, 2e+06), a float's repr with all its digits (9 or more decimals)
+PYTHON = re.compile(
+    r"\b(None|True|False|nan|NaN|inf|n/a)\b|[(\[]\s*-?[\d.]+\s*,|\{'|\['"
+    r"|\d[eE][+-]\d|\.0*[1-9]\d{8,}"
+)
+
+
+@pytest.fixture(scope="module")
+def shipped(tmp_path_factory) -> Path:
+    """Every shipped campaign, run once (no recordings: the pages do not need them)."""
+    out = tmp_path_factory.mktemp("shipped")
+    argv = ["run", *map(str, SHIPPED), "--out", str(out), "--jobs", "2", "--no-rerun"]
+    assert main([*argv, "--exit-zero"]) == 0
+    return out
+
+
+@pytest.fixture(scope="module")
+def judged(tmp_path_factory) -> Path:
+    """The small campaign judged again with windows edited to end before the run does."""
+    folder = tmp_path_factory.mktemp("judged")
+    campaign = write_small(folder, runs=2)
+    assert (
+        main(["run", str(campaign), "--out", str(folder / "out"), "--jobs", "2", "--no-rerun"]) == 1
+    )
+    text = campaign.read_text()
+    edited = folder / "edited.yaml"
+    edited.write_text(
+        text.replace(
+            "0.5 deg, window: {start_s: 0.2}", "0.5 deg, window: {start_s: 0.3, end_s: 0.45}"
+        )
+    )
+    assert main(["judge", str(folder / "out" / "small"), "--campaign", str(edited)]) == 1
+    return folder / "out"
+
+
+class _Text(HTMLParser):
+    """The text nodes of a page (SVG labels included), not its scripts or styles."""
+
+    def __init__(self) -> None:
+        super().__init__()
+        self.nodes: list[str] = []
+        self._skip = 0
+
+    def handle_starttag(self, tag, attrs) -> None:
+        self._skip += tag in ("script", "style")
+
+    def handle_endtag(self, tag) -> None:
+        self._skip -= tag in ("script", "style")
+
+    def handle_data(self, data) -> None:
+        if not self._skip and data.strip():
+            self.nodes.append(" ".join(data.split()))
+
+
+def _text_nodes(page: Path) -> list[str]:
+    parser = _Text()
+    parser.feed(page.read_text())
+    return parser.nodes
+
+
+def test_no_page_spells_a_value_as_python_does(shipped: Path, judged: Path) -> None:
+    pages = sorted(shipped.rglob("*.html")) + sorted(judged.rglob("*.html"))
+    assert len(pages) > 2 * len(SHIPPED) + 200  # campaign pages, manifests, run pages
+    found = [
+        (str(page.relative_to(page.parents[2] if "runs" in page.parts else page.parents[1])), node)
+        for page in pages
+        for node in _text_nodes(page)
+        if PYTHON.search(node)
+    ]
+    assert found == []
+    criteria = _text_nodes(judged / "small" / "index.html")
+    assert "0.3 s to 0.45 s" in criteria and "0.2 s to the end" in criteria
+    assert "≤ 0.5 deg" in criteria
+
+
+def _headers_and_headings(page) -> tuple[list[str], list[str]]:
+    headers = page.evaluate("Array.from(document.querySelectorAll('th'), th => th.textContent)")
+    headings = page.evaluate(
+        "Array.from(document.querySelectorAll('h1, h2, h3'), h => h.textContent)"
+    )
+    return [" ".join(h.split()) for h in headers if h.strip()], [
+        " ".join(h.split()) for h in headings
+    ]
+
+
+@pytest.mark.parametrize("paper", ["A4", "Letter"])
+def test_every_column_of_every_shipped_report_is_on_the_printed_page(
+    shipped: Path, browser, paper: str
+) -> None:
+    """Printed by Chromium: each table's every header is in the PDF's text (a column cut at
+    the right edge is not), no heading ends a page, no sort arrow or control is printed."""
+    from pypdf import PdfReader
+
+    pages = sorted(shipped.glob("*/index.html"))
+    assert len(pages) == len(SHIPPED)
+    for path in pages:
+        page = browser.new_page()
+        page.goto(path.resolve().as_uri())
+        headers, headings = _headers_and_headings(page)
+        pdf = ARTIFACTS / f"print-{path.parent.name}-{paper}.pdf"
+        ARTIFACTS.mkdir(exist_ok=True)
+        page.pdf(path=str(pdf), format=paper)
+        page.close()
+        # NFKC: Chromium sets "fi", "ff" as ligatures, which pypdf reads back as one glyph
+        printed = [unicodedata.normalize("NFKC", p.extract_text()) for p in PdfReader(pdf).pages]
+        squeezed = re.sub(r"\s+", "", "".join(printed))  # a header may wrap onto lines
+        missing = [h for h in headers if re.sub(r"\s+", "", h) not in squeezed]
+        assert missing == [], f"{path.parent.name} on {paper}"
+        stranded = []
+        for sheet, text in enumerate(printed[:-1], 1):
+            lines = [" ".join(line.split()) for line in text.splitlines() if line.strip()]
+            last = lines[-1] if lines else ""
+            if last in headings or (len(last) >= 8 and any(h.endswith(last) for h in headings)):
+                stranded.append((sheet, lines[-1]))
+        assert stranded == [], f"{path.parent.name} on {paper}: headings ending a page"
+        assert "\u2195" not in squeezed  # the sort arrows
+        assert "allruns" not in squeezed and "showthe" not in squeezed  # the controls
+
+
+def test_the_monte_carlo_review(shipped: Path, browser) -> None:
+    """The 120-run campaign: run, verdict and criteria first, the dispersed parameters folded
+    away; rho as scipy computes it; a scatter per criterion and dispersed parameter."""
+    folder = shipped / "monte-carlo-robustness"
+    document = json.loads((folder / "results.json").read_text())
+    dispersed = sorted(document["configuration"]["monte_carlo"]["dispersions"])
+    criteria = [s["id"] for s in document["statistics"]]
+    page, problems = _open(browser, folder / "index.html", "report-monte-carlo")
+    assert problems == []
+    headers = page.locator("table#matrix thead th").all_inner_texts()
+    units = {s["id"]: s["unit"] for s in document["statistics"]}
+    shown = ["run", "verdict", *(f"{c} [{units[c]}]" for c in criteria)]
+    assert [" ".join(h.split()) for h in headers][: len(shown)] == shown
+    folded = page.locator("table#matrix thead th.dispersed")
+    assert folded.count() == len(dispersed) == 4
+    assert not folded.first.is_visible()
+    assert page.locator("table#matrix td.dispersed:visible").count() == 0
+    assert "In every run: controller afsmc, load spring_10, profile manoeuvre." in (
+        page.locator("#common").inner_text()
+    )
+    page.click("label[for=show-dispersed]")
+    assert folded.first.is_visible()
+    assert page.locator("table#matrix tbody tr").first.locator("td.dispersed:visible").count() == 4
+    # the correlations are Spearman's rho of the stored values (one matrix cell here)
+    rows = page.locator("table#rank-correlations tbody tr")
+    assert rows.count() == len(dispersed)
+    for i, parameter in enumerate(dispersed):
+        cells = rows.nth(i).locator("td").all_inner_texts()
+        assert "".join(cells[0].split()) == parameter
+        x = [r["parameters"][parameter] for r in document["runs"]]
+        for cell, criterion in zip(cells[1:], criteria, strict=True):
+            y = [
+                next(c["value"] for c in r["criteria"] if c["id"] == criterion)
+                for r in document["runs"]
+            ]
+            assert cell.split(",")[0] == f"{spearmanr(x, y).statistic:.2f}", (parameter, criterion)
+    sentences = page.locator("#most-sensitive li").all_inner_texts()
+    assert [s.split(" ")[0] for s in sentences] == criteria
+    # TT-1 is worst when the shaft is off the controller's nominal stiffness either way
+    assert sentences[0].startswith(
+        "TT-1 rises strongly as rig.shaft.stiffness_Nm_per_rad moves away from its median"
+    )
+    charts = page.locator(".scatter svg.chart")
+    assert charts.count() == len(criteria) * len(dispersed)
+    for i in range(charts.count()):  # each with its limit, drawn or said to be off scale
+        chart = charts.nth(i)
+        assert chart.locator(".limit").count() == 1 or "off scale" in chart.inner_html()
+        assert chart.locator("path.points").count() >= 1
+    size = (folder / "index.html").stat().st_size
+    assert size < 250_000, size
+
+
+def test_a_constructed_dependence_is_named_with_its_rho(shipped: Path, tmp_path: Path) -> None:
+    """The stored values replaced by closed forms of the draws: TT-1 = k^2 / 1000 (monotone:
+    rho 1), PT-2 = 1 - (J - median J)^2 (a peak: -1 with the distance), TT-2 constant
+    (undefined); the page says so."""
+    document = json.loads((shipped / "monte-carlo-robustness" / "results.json").read_text())
+    k, j = "rig.shaft.stiffness_Nm_per_rad", "rig.loading_motor.inertia_kg_m2"
+    median_j = float(np.median([r["parameters"][j] for r in document["runs"]]))
+    for r in document["runs"]:
+        for c in r["criteria"]:
+            c["value"] = {
+                "TT-1": r["parameters"][k] ** 2 / 1000,
+                "TT-2": 0.1,
+                "PT-2": 1 - (r["parameters"][j] - median_j) ** 2,
+            }[c["id"]]
+    document["runs"][5]["criteria"][0]["value"] = None  # a run without a value is left out
+    folder = tmp_path / "constructed"
+    folder.mkdir()
+    (folder / "results.json").write_text(json.dumps(document))
+    render_campaign_page(folder)
+    texts = _text_nodes(folder / "index.html")
+    assert [t for t in texts if PYTHON.search(t)] == []
+    nodes = " ".join(texts)
+    assert f"TT-1 rises strongly with {k} (Spearman rho 1.00);" in nodes
+    assert "TT-2: the rank correlation is undefined (the metric is the same in every run)." in nodes
+    assert (
+        f"PT-2 falls strongly as {j} moves away from its median {number(median_j)} either way "
+        "(rank correlation with that distance -1.00;"
+    ) in nodes

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from qualify.campaign.loader import CampaignError, LoadedCampaign
-from qualify.campaign.schema import SELECTOR_AXES
+from qualify.campaign.matrix import count_runs
 
 WORKER_BASE_BYTES = 350e6  # a worker process with the compiled kernel loaded
 BYTES_PER_STEP = 320.0  # peak memory per control period of one run (signals and copies)
@@ -25,7 +25,8 @@ SECONDS_PER_RUN = 0.03  # storing, judging and rendering a run, beyond its simul
 STORED_BYTES_PER_VALUE = 5.0  # a float in signals.parquet after byte-stream split and LZ4
 RECORDED_BYTES_PER_VALUE = 55.0  # a logged row x column in the run's .rrd and the campaign's copy
 PAGE_BYTES = 150e3  # a run's report page and its JSON files
-COLUMNS = 36  # signals.parquet's 30 and the controller's diagnostics (no compiled import here)
+MAX_STEPS = 1e15  # control periods of one run (a day at 10 kHz is 8.6e8): beyond, no estimate
+COLUMNS = 42  # signals.parquet's 36 (rig and flight) and the controller's diagnostics
 
 
 @dataclass(frozen=True)
@@ -42,8 +43,9 @@ class Cost:
     def summary(self, jobs: int) -> str:
         """One line for ``validate`` and ``run``."""
         return (
-            f"{self.runs} run(s), {quantity(self.simulated_s, 's')} simulated; about "
-            f"{_duration(self.cpu_s / max(1, min(jobs, self.runs)))} on {jobs} worker(s), "
+            f"{self.runs} run(s), {quantity(self.simulated_s, 's')} simulated; "
+            f"{_duration(self.cpu_s / max(1, min(jobs, self.runs)))} on {jobs} worker(s) "
+            "(with the kernel compiled), "
             f"{quantity(self.worker_bytes, 'B')} a worker, {quantity(self.disk_bytes, 'B')} "
             "on disk"
         )
@@ -61,10 +63,10 @@ def _duration(seconds: float) -> str:
     if seconds < 1:
         return "under a second"
     if seconds < 120:
-        return f"{seconds:.0f} s"
+        return f"about {seconds:.0f} s"
     if seconds < 7200:
-        return f"{seconds / 60:.0f} min"
-    return f"{seconds / 3600:.3g} h"
+        return f"about {seconds / 60:.0f} min"
+    return f"about {seconds / 3600:.3g} h"
 
 
 def _longest_duration(loaded: LoadedCampaign) -> float:
@@ -84,15 +86,16 @@ def _longest_duration(loaded: LoadedCampaign) -> float:
 def estimate(loaded: LoadedCampaign) -> Cost:
     """The campaign's runs counted without expanding them, and what they will need."""
     c = loaded.campaign
-    runs = 1
-    for axis, group in SELECTOR_AXES.items():
-        runs *= max(1, len(c.matrix.get(axis, getattr(c, group))))
-    for path, values in c.matrix.items():
-        if path not in SELECTOR_AXES:
-            runs *= len(values)
-    runs *= c.monte_carlo.runs if c.monte_carlo else 1
+    runs = count_runs(c)
     duration = _longest_duration(loaded)
     rate = c.simulation.control_rate_Hz
+    if not duration * rate <= MAX_STEPS:  # also inf and nan
+        field = "simulation.duration_s" if c.simulation.duration_s is not None else "profiles"
+        raise CampaignError(
+            f"{loaded.locate(field)}: {field}: a run of {duration:.6g} s at {rate:g} Hz is "
+            f"{duration * rate:.3g} control periods; expected at most {MAX_STEPS:.0e} "
+            f"({MAX_STEPS / rate:.3g} s at that rate)"
+        )
     steps = math.ceil(duration * rate)
     baseline = 2 if any(k.metric == "surplus_suppression_pct" for k in c.criteria) else 1
     substeps = c.simulation.substeps or 4  # automatic: a few substeps a period

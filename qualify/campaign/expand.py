@@ -28,20 +28,33 @@ import numpy as np
 from pydantic import TypeAdapter, ValidationError
 
 from qualify.campaign.loader import CampaignError, LoadedCampaign, printable
+from qualify.campaign.matrix import (
+    has_torque_reference,
+    parameter_axes,
+    part_of,
+    reaches,
+    run_path,
+    selections,
+    selector_names,
+)
 from qualify.campaign.schema import (
     ADAPTERS,
+    LOAD_REFERENCE,
+    PARTS,
     SELECTOR_AXES,
     Dispersion,
     SineTorqueReference,
 )
 from qualify.errors import ParameterError, QualifyError
 from qualify.io.files import file_entry, sha256_of
-from qualify.io.tables import cell_text
 from qualify.loads import HingeTable
 from qualify.profiles import RecordedProfile
 from qualify.rig import Rig
-from qualify.rig.params import override_problem
+from qualify.rig.params import override_problem, servo_period
+from qualify.validation import describe, get_parameter, set_parameter
 
+# the parts of a run's data a parameter path may name but the rig, and their validators
+_PARTS = {**PARTS, "torque_reference": SineTorqueReference}
 _ADAPTERS = {**ADAPTERS, "torque_reference": TypeAdapter(SineTorqueReference)}
 
 
@@ -58,15 +71,20 @@ class RunSpec:
     criteria_sha256: str  # of the criteria it is judged on
 
 
-def input_files(data: dict[str, Any]) -> list[str]:
-    """The files a run's specification reads (recorded profile, hinge-moment table)."""
+def _role_files(data: dict[str, Any]) -> list[tuple[str, str]]:
+    """The files a run's specification reads, each with its role (profile, table)."""
     files = []
     if data.get("profile") and data["profile"].get("type") == "recorded":
-        files.append(data["profile"]["file"])
+        files.append((data["profile"]["file"], "profile"))
     coefficients = (data.get("load") or {}).get("coefficients") or {}
     if coefficients.get("type") == "table":
-        files.append(coefficients["file"])
+        files.append((coefficients["file"], "table"))
     return files
+
+
+def input_files(data: dict[str, Any]) -> list[str]:
+    """The files a run's specification reads (recorded profile, hinge-moment table)."""
+    return [file for file, _ in _role_files(data)]
 
 
 def campaign_inputs(loaded: LoadedCampaign, specs: list[RunSpec]) -> list[dict[str, Any]]:
@@ -76,11 +94,7 @@ def campaign_inputs(loaded: LoadedCampaign, specs: list[RunSpec]) -> list[dict[s
     if loaded.campaign.rig.from_file is not None:
         named.add((str(loaded.campaign.rig.from_file), "rig"))
     for spec in specs:
-        if spec.data.get("profile") and spec.data["profile"].get("type") == "recorded":
-            named.add((spec.data["profile"]["file"], "profile"))
-        coefficients = (spec.data.get("load") or {}).get("coefficients") or {}
-        if coefficients.get("type") == "table":
-            named.add((coefficients["file"], "table"))
+        named.update(_role_files(spec.data))
     order = {"campaign": 0, "rig": 1, "profile": 2, "table": 3}
     return [
         {"role": role, "path": path, **file_entry(Path(path))}
@@ -106,14 +120,17 @@ def criteria_digest(data: dict[str, Any]) -> str:
     return _json_digest(data["criteria"]).hexdigest()
 
 
-def _check_windows(loaded: LoadedCampaign, data: dict[str, Any], run_id: str) -> None:
-    """Every criterion's window inside the run's duration (the profile's when not given)."""
+def _check_windows(
+    loaded: LoadedCampaign, data: dict[str, Any], judged: list[tuple[int, dict]], run_id: str
+) -> None:
+    """Every window of the criteria judging a run (with their indices in the campaign)
+    inside the run's duration (the profile's when not given)."""
     duration = data["simulation"].get("duration_s")
     if duration is None and data.get("profile"):
         duration = _ADAPTERS["profile"].validate_python(data["profile"]).duration_s
     if duration is None:
         return
-    for i, k in enumerate(data["criteria"]):
+    for i, k in judged:
         for bound in ("start_s", "end_s"):
             value = k[bound]
             if value is None:
@@ -125,26 +142,6 @@ def _check_windows(loaded: LoadedCampaign, data: dict[str, Any], run_id: str) ->
                 f".window.{bound}: {value:g} s is outside run {run_id}, which lasts "
                 f"{duration:g} s; expected a window inside [0, {duration:g}] s"
             )
-
-
-def _set_dotted(tree: dict[str, Any], dotted: list[str], value: Any) -> None:
-    node = tree
-    for key in dotted[:-1]:
-        if not isinstance(node.get(key), dict):
-            raise KeyError(key)
-        node = node[key]
-    if dotted[-1] not in node:
-        raise KeyError(dotted[-1])
-    node[dotted[-1]] = value
-
-
-def _get_dotted(tree: dict[str, Any], dotted: list[str]) -> Any:
-    node: Any = tree
-    for key in dotted:
-        if not isinstance(node, dict) or key not in node:
-            raise KeyError(key)
-        node = node[key]
-    return node
 
 
 def _files_resolved(model: Any, loaded: LoadedCampaign, field: str, where: str) -> Any:
@@ -169,44 +166,64 @@ def _files_resolved(model: Any, loaded: LoadedCampaign, field: str, where: str) 
     return model
 
 
-def _apply(
-    data: dict[str, Any], path: str, value: Any, prefix: str, loaded: LoadedCampaign, field: str
-) -> None:
-    """Set a parameter path (rig.x.y, controller.z, ...) in a run's data, validating it.
-
-    ``prefix`` starts every error message, e.g. ``campaigns/x.yaml:12: matrix.``.
-    """
-    prefix = prefix + printable(path)  # a key may hold a newline: it must not split the line
-    root, *rest = path.split(".")
-    if not rest:
+def _root(data: dict[str, Any], path: str, prefix: str) -> tuple[str, str]:
+    """The part of a run's data a parameter path names (rig, controller, ...) and the path
+    inside it; ``prefix`` (ending with the path) starts every error message."""
+    root, _, inside = path.partition(".")
+    if not inside:
         raise CampaignError(f"{prefix}: expected a path to a parameter inside {root}")
-    if root == "rig":
-        try:
-            rig = Rig.model_validate(data["rig"]).with_overrides({".".join(rest): value})
-        except ParameterError as exc:
-            raise CampaignError(f"{prefix}: {override_problem(exc)}") from None
-        data["rig"] = rig.model_dump(mode="json")
-        return
     if data.get(root) is None:
         raise CampaignError(f"{prefix}: this campaign has no {root}")
-    tree = json.loads(json.dumps(data[root], default=str))
-    try:
-        _set_dotted(tree, rest, value)
-    except KeyError as missing:
-        raise CampaignError(f"{prefix}: no parameter {missing.args[0]!r} in the {root}") from None
-    try:
-        model = _ADAPTERS[root].validate_python(tree)
-    except ValidationError as exc:
-        problem = exc.errors()[0]["msg"].removeprefix("Value error, ")
-        raise CampaignError(f"{prefix}: {problem} (got {cell_text(value)})") from None
-    data[root] = _files_resolved(model, loaded, field, prefix).model_dump(mode="json")
+    return root, inside
 
 
-def _nominal(data: dict[str, Any], path: str) -> float:
-    root, *rest = path.split(".")
-    value = _get_dotted(data[root], rest)
+def _apply(
+    data: dict[str, Any],
+    assignments: dict[str, Any],
+    prefix: str,
+    loaded: LoadedCampaign,
+    field: str,
+    selection: dict[str, str | None],
+) -> None:
+    """Set parameter paths (rig.x.y, controller.z, ...) in a run's data, every path of a
+    part before the part is validated (so that a constraint between two parameters is
+    checked on both new values); ``prefix`` starts every error message."""
+    by_part: dict[str, dict[str, Any]] = {}
+    for path, value in assignments.items():
+        root, inside = _root(data, path, prefix)
+        by_part.setdefault(root, {})[inside] = value
+    for root, values in by_part.items():
+        named = f"in {root} {selection[root]!r}: " if selection.get(root) else ""
+        if root == "rig":
+            try:
+                rig = Rig.model_validate(data["rig"]).with_overrides(values)
+            except ParameterError as exc:
+                raise CampaignError(f"{prefix}: {override_problem(exc)}") from None
+            data["rig"] = rig.model_dump(mode="json")
+            continue
+        tree = json.loads(json.dumps(data[root], default=str))
+        for inside, value in values.items():
+            try:
+                set_parameter(tree, inside, value)
+            except ParameterError as exc:
+                raise CampaignError(f"{prefix}: {named}{exc}") from None
+        try:
+            model = _ADAPTERS[root].validate_python(tree)
+        except ValidationError as exc:
+            problem = describe(exc.errors()[0], _PARTS[root], tree)
+            raise CampaignError(f"{prefix}: {named}{problem}") from None
+        data[root] = _files_resolved(model, loaded, field, prefix).model_dump(mode="json")
+
+
+def _nominal(data: dict[str, Any], path: str, prefix: str) -> float:
+    """The nominal value of the numeric parameter a dispersion names."""
+    root, inside = _root(data, path, prefix)
+    try:
+        value = get_parameter(data[root], inside)
+    except ParameterError as exc:
+        raise CampaignError(f"{prefix}: {exc}") from None
     if isinstance(value, bool) or not isinstance(value, int | float):
-        raise TypeError(path)
+        raise CampaignError(f"{prefix}: expected a numeric parameter")
     return float(value)
 
 
@@ -229,6 +246,92 @@ def _draw(dispersion: Dispersion, nominal: float, rng: np.random.Generator) -> f
 def _label(value: Any) -> str:
     text = f"{value:g}" if isinstance(value, float) else str(value).lower()
     return re.sub(r"[^A-Za-z0-9_.=-]+", "-", text)
+
+
+MAX_REDRAWS = 100  # monte_carlo.invalid_draws: redraw gives up after this many
+
+
+def _dispersed(
+    loaded: LoadedCampaign,
+    run: dict[str, Any],
+    selection: dict[str, str | None],
+    rng: np.random.Generator,
+    run_id: str,
+) -> dict[str, float]:
+    """Draw every dispersion of one Monte Carlo run, in sorted path order, and apply those
+    that reach it together (a constraint between two dispersed parameters is checked on
+    their drawn values). A path that does not reach this run is drawn all the same, so
+    that every matrix point meets the same draws. A draw that breaks a constraint is an
+    error naming the run and its values, or, with ``invalid_draws: redraw``, drawn
+    again from the same stream (deterministic)."""
+    c = loaded.campaign
+    field = "monte_carlo.dispersions"
+    for attempt in range(MAX_REDRAWS + 1):
+        drawn: dict[str, float] = {}
+        for path in sorted(c.monte_carlo.dispersions):
+            spec = c.monte_carlo.dispersions[path]
+            if reaches(c, path, selection):
+                where = f"{loaded.locate(f'{field}.{path}')}: {field}.{printable(path)}"
+                drawn[path] = _draw(spec, _nominal(run, run_path(path), where), rng)
+            else:
+                _draw(spec, 0.0, rng)  # the same variates as where it reaches
+        values = ", ".join(f"{printable(p)} = {v:.6g}" for p, v in drawn.items())
+        prefix = f"{loaded.locate(field)}: {field}: run {run_id} draws {values}"
+        trial = dict(run)  # _apply replaces a part of the run whole, never edits it in place
+        try:
+            _apply(
+                trial, {run_path(p): v for p, v in drawn.items()}, prefix, loaded, field, selection
+            )
+        except CampaignError as exc:
+            if c.monte_carlo.invalid_draws == "error":
+                raise CampaignError(
+                    f"{exc}; change the dispersions, or set monte_carlo.invalid_draws: redraw"
+                ) from None
+            if attempt == MAX_REDRAWS:
+                raise CampaignError(f"{exc}; and so {MAX_REDRAWS} redraws after it") from None
+            continue
+        run.update(trial)
+        return drawn
+    raise AssertionError("unreachable")  # the loop returns or raises
+
+
+def _check_rates(loaded: LoadedCampaign, data: dict[str, Any], run_id: str) -> None:
+    """The actuator's servo rate divides the control rate (else every run would fail)."""
+    rate = data["simulation"]["control_rate_Hz"]
+    try:
+        servo_period(Rig.model_validate(data["rig"]), rate)
+    except ParameterError as exc:
+        raise CampaignError(
+            f"{loaded.locate('simulation.control_rate_Hz')}: simulation.control_rate_Hz: "
+            f"run {run_id}: rig {exc}"
+        ) from None
+
+
+def _selects(selection: dict[str, Any], parameters: dict[str, Any]) -> bool:
+    """Whether a run with ``parameters`` matches a criterion's ``applies_to``."""
+    for key, wanted in selection.items():
+        values = wanted if isinstance(wanted, list) else [wanted]
+        if key not in parameters or parameters[key] not in values:
+            return False
+    return True
+
+
+def _judged_by(
+    loaded: LoadedCampaign, criteria: list[dict], parameters: dict[str, Any], data: dict, run: str
+) -> list[tuple[int, dict]]:
+    """The criteria (with their indices in the campaign) that judge a run."""
+    judged = []
+    for i, (spec, k) in enumerate(zip(loaded.campaign.criteria, criteria, strict=True)):
+        if not _selects(spec.applies_to, parameters):
+            continue
+        if k["metric"].startswith("double_ten") and data.get("torque_reference") is None:
+            raise CampaignError(
+                f"{loaded.locate(f'criteria[{i}]')}: criteria[{i}] ({k['id']}): double-ten "
+                f"metrics need a torque_reference, and run {run} tracks a load; select the "
+                f"runs with applies_to: {{load: {LOAD_REFERENCE}}}"
+            )
+        judged.append((i, k))
+    return judged
 
 
 def expand(loaded: LoadedCampaign) -> list[RunSpec]:
@@ -264,67 +367,91 @@ def expand(loaded: LoadedCampaign) -> list[RunSpec]:
             for k in c.criteria
         ],
     }
-    selectors: list[tuple[str, list[str]]] = []
-    for axis, group in SELECTOR_AXES.items():
-        names = list(c.matrix.get(axis, getattr(c, group)))
-        selectors.append((axis, names or [None]))
-    parameter_axes = [
-        (path, values) for path, values in c.matrix.items() if path not in SELECTOR_AXES
-    ]
+    multiple = {axis: len(selector_names(c, axis)) > 1 for axis in SELECTOR_AXES}
+    axes = parameter_axes(c)
+    dispersions = sorted(c.monte_carlo.dispersions) if c.monte_carlo else []
+    reached: set[str] = set()
+    used: set[int] = set()  # the criteria that judge some run
     specs: list[RunSpec] = []
-    choices = [names for _, names in selectors] + [values for _, values in parameter_axes]
-    for point, combination in enumerate(itertools.product(*choices)):
+    point = 0
+    for selection in selections(c):
         data = json.loads(json.dumps(base))
         parameters: dict[str, Any] = {}
         labels: list[str] = []
-        for (axis, names), name in zip(selectors, combination, strict=False):
+        for axis, name in selection.items():
             group = getattr(c, SELECTOR_AXES[axis])
-            data[axis] = group[name].model_dump(mode="json") if name is not None else None
+            data[axis] = group[name].model_dump(mode="json") if name in group else None
             if name is not None:
                 parameters[axis] = name
-                if len(names) > 1:
+                if multiple[axis]:
                     labels.append(_label(name))
-        for (path, _), value in zip(parameter_axes, combination[len(selectors) :], strict=True):
-            where = f"{loaded.locate(f'matrix.{path}')}: matrix."
-            _apply(data, path, value, where, loaded, f"matrix.{path}")
-            parameters[path] = value
-            labels.append(f"{path.split('.')[-1]}={_label(value)}")
-        _check_windows(loaded, data, "-".join(labels) or "nominal")
-        draws = c.monte_carlo.runs if c.monte_carlo else 1
-        for draw in range(draws):
-            run = json.loads(json.dumps(data))
-            run_parameters = dict(parameters)
-            rng = np.random.Generator(np.random.PCG64(np.random.SeedSequence([c.seed, draw])))
-            if c.monte_carlo:
-                for path in sorted(c.monte_carlo.dispersions):
-                    field = f"monte_carlo.dispersions.{path}"
-                    where = f"{loaded.locate(field)}: monte_carlo.dispersions."
-                    try:
-                        nominal = _nominal(run, path)
-                    except (KeyError, TypeError):
-                        raise CampaignError(
-                            f"{where}{printable(path)}: expected a numeric parameter"
-                        ) from None
-                    value = _draw(c.monte_carlo.dispersions[path], nominal, rng)
-                    _apply(run, path, value, where, loaded, field)
-                    run_parameters[path] = value
-            own = np.random.Generator(
-                np.random.PCG64(np.random.SeedSequence([c.seed, draw, point]))
-            )
-            seed = int(own.integers(0, 2**62))
-            run["seed"] = seed
-            run_labels = [*labels, f"mc{draw:04d}"] if c.monte_carlo else labels
-            run_id = "-".join(run_labels) or "nominal"
-            specs.append(
-                RunSpec(
-                    id=run_id,
-                    index=len(specs),
-                    seed=seed,
-                    parameters=run_parameters,
-                    data=run,
-                    inputs_sha256=inputs_digest(run),
-                    criteria_sha256=criteria_digest(run),
+        if not has_torque_reference(c, selection):
+            data["torque_reference"] = None
+        own_axes = [(path, values) for path, values in axes if reaches(c, path, selection)]
+        reached.update(path for path, _ in own_axes)
+        for values in itertools.product(*(values for _, values in own_axes)):
+            point_data = json.loads(json.dumps(data))
+            point_parameters = dict(parameters)
+            point_labels = list(labels)
+            for (path, _), value in zip(own_axes, values, strict=True):
+                where = f"{loaded.locate(f'matrix.{path}')}: matrix."
+                prefix = where + printable(path)
+                _apply(
+                    point_data, {run_path(path): value}, prefix, loaded, f"matrix.{path}", selection
                 )
+                point_parameters[path] = value
+                point_labels.append(f"{path.split('.')[-1]}={_label(value)}")
+            run_id = "-".join(point_labels) or "nominal"
+            _check_rates(loaded, point_data, run_id)
+            judged = _judged_by(loaded, base["criteria"], point_parameters, point_data, run_id)
+            _check_windows(loaded, point_data, judged, run_id)
+            point_data["criteria"] = [k for _, k in judged]
+            used.update(i for i, _ in judged)
+            draws = c.monte_carlo.runs if c.monte_carlo else 1
+            for draw in range(draws):
+                run = json.loads(json.dumps(point_data))
+                run_parameters = dict(point_parameters)
+                rng = np.random.Generator(np.random.PCG64(np.random.SeedSequence([c.seed, draw])))
+                run_labels = [*point_labels, f"mc{draw:04d}"] if c.monte_carlo else point_labels
+                run_id = "-".join(run_labels) or "nominal"
+                if dispersions:
+                    drawn = _dispersed(loaded, run, selection, rng, run_id)
+                    reached.update(drawn)
+                    run_parameters.update(drawn)
+                own = np.random.Generator(
+                    np.random.PCG64(np.random.SeedSequence([c.seed, draw, point]))
+                )
+                seed = int(own.integers(0, 2**62))
+                run["seed"] = seed
+                specs.append(
+                    RunSpec(
+                        id=run_id,
+                        index=len(specs),
+                        seed=seed,
+                        parameters=run_parameters,
+                        data=run,
+                        inputs_sha256=inputs_digest(run),
+                        criteria_sha256=criteria_digest(run),
+                    )
+                )
+            point += 1
+    for field, paths in (
+        ("matrix", [p for p, _ in axes]),
+        ("monte_carlo.dispersions", dispersions),
+    ):
+        for path in paths:
+            if path not in reached:
+                part = part_of(path)
+                what = f"{part[0]} {part[1]!r}" if part[1] else f"a {part[0]}"
+                raise CampaignError(
+                    f"{loaded.locate(f'{field}.{path}')}: {field}.{printable(path)}: "
+                    f"no run of this campaign has {what}"
+                )
+    for i, k in enumerate(c.criteria):
+        if i not in used:
+            raise CampaignError(
+                f"{loaded.locate(f'criteria[{i}].applies_to')}: criteria[{i}].applies_to: "
+                f"{k.id} judges no run of the matrix"
             )
     ids = [s.id for s in specs]
     if len(set(ids)) != len(ids):

@@ -8,27 +8,23 @@ campaign file's folder.
 
 from __future__ import annotations
 
-import difflib
-import re
-import types
-import typing
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from pydantic import BaseModel, ValidationError
+from pydantic import ValidationError
 from ruamel.yaml import YAML
-from ruamel.yaml.comments import CommentedMap, CommentedSeq
+from ruamel.yaml.comments import CommentedMap
 from ruamel.yaml.error import MarkedYAMLError
 
 from qualify.campaign.schema import Campaign
 from qualify.errors import ParameterError, QualifyError
 from qualify.io.files import sha256_of
-from qualify.io.tables import cell_text
 from qualify.loads import HingeTable
 from qualify.profiles import RecordedProfile
 from qualify.rig import Rig
-from qualify.rig.params import override_problem
+from qualify.rig.params import build_rig, override_problem
+from qualify.validation import error_lines, line_of, split_path
 
 
 class CampaignError(QualifyError):
@@ -70,7 +66,7 @@ class LoadedCampaign:
 
     def locate(self, dotted: str) -> str:
         """``file:line`` of a dotted path in the campaign (as close as it exists)."""
-        return f"{self.path}:{_line_of(self.document, _split_path(dotted))}"
+        return f"{self.path}:{line_of(self.document, split_path(dotted))}"
 
 
 MAX_YAML_BYTES = 1 << 20
@@ -126,145 +122,6 @@ def _check_extent(path: Path, document: Any) -> None:
             stack.extend((item, depth + 1) for item in node)
 
 
-def _split_path(dotted: str) -> list[Any]:
-    parts: list[Any] = []
-    for token in re.findall(r"[^.\[\]]+|\[\d+\]", dotted):
-        parts.append(int(token[1:-1]) if token.startswith("[") else token)
-    return parts
-
-
-def _line_of(document: Any, loc: list[Any]) -> int:
-    """1-based line of the deepest node along loc that exists.
-
-    Keys the file writes with dots (matrix axes, dispersions, rig.set) are
-    matched by joining the following path elements; union tags are skipped.
-    """
-    node, line = document, 1
-    if isinstance(node, CommentedMap | CommentedSeq):
-        line = node.lc.line + 1
-    i = 0
-    while i < len(loc):
-        key = loc[i]
-        if isinstance(node, CommentedSeq) and isinstance(key, int) and key < len(node):
-            line, node, i = node.lc.item(key)[0] + 1, node[key], i + 1
-            continue
-        if not isinstance(node, CommentedMap):
-            break
-        for j in range(len(loc), i, -1):
-            joined = ".".join(str(k) for k in loc[i:j])
-            if joined in node:
-                line, node, i = node.lc.key(joined)[0] + 1, node[joined], j
-                break
-        else:
-            i += 1  # not in the file (a union tag or a missing key): keep looking deeper
-    return line
-
-
-def _format_loc(loc: tuple[Any, ...], document: Any) -> str:
-    """Dotted path, leaving out the discriminator tags pydantic inserts for unions."""
-    parts: list[str] = []
-    node = document
-    for key in loc:
-        if _has(node, key):
-            node = node[key]
-        elif isinstance(node, CommentedMap) and key not in node and _is_tag(key, node):
-            continue
-        parts.append(f"[{key}]" if isinstance(key, int) else str(key))
-    return ".".join(parts).replace(".[", "[")
-
-
-def _has(node: Any, key: Any) -> bool:
-    """Whether the YAML node has this mapping key or sequence index."""
-    if isinstance(node, CommentedMap):
-        return key in node
-    return isinstance(node, CommentedSeq) and isinstance(key, int) and key < len(node)
-
-
-def _is_tag(key: Any, node: CommentedMap) -> bool:
-    return node.get("type") == key or (isinstance(key, str) and key.startswith("function-"))
-
-
-def _fields_at(loc: tuple[Any, ...], document: Any) -> list[str]:
-    """Field names allowed where loc points (for "did you mean")."""
-    annotation: Any = Campaign
-    node = document
-    for key in loc:
-        annotation = _unwrap(annotation, node)
-        if isinstance(annotation, type) and issubclass(annotation, BaseModel):
-            fields = annotation.model_fields
-            name = next((n for n, f in fields.items() if (f.alias or n) == key), None)
-            if name is None and isinstance(node, dict) and node.get("type") == key:
-                continue  # pydantic's union tag, not a key of the file
-            if name is None:
-                return []
-            annotation = fields[name].annotation
-        elif typing.get_origin(annotation) in (dict, list):
-            annotation = typing.get_args(annotation)[-1]
-        else:
-            return []
-        node = node.get(key) if isinstance(node, dict) else None
-    annotation = _unwrap(annotation, node)
-    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
-        return [f.alias or n for n, f in annotation.model_fields.items()]
-    return []
-
-
-def _unwrap(annotation: Any, node: Any) -> Any:
-    """Strip Annotated/Optional; pick the union member whose `type` matches the data."""
-    while typing.get_origin(annotation) is typing.Annotated:
-        annotation = typing.get_args(annotation)[0]
-    if typing.get_origin(annotation) in (typing.Union, types.UnionType):
-        members = [a for a in typing.get_args(annotation) if a is not type(None)]
-        models = [m for m in members if isinstance(m, type) and issubclass(m, BaseModel)]
-        tag = node.get("type") if isinstance(node, dict) else None
-        for model in models:
-            field = model.model_fields.get("type")
-            if field is not None and field.default == tag:
-                return model
-        return models[0] if len(models) == 1 else (members[0] if len(members) == 1 else None)
-    return annotation
-
-
-def _describe(err: dict[str, Any], loc: tuple[Any, ...], document: Any) -> str:
-    kind, message = err["type"], err["msg"]
-    if kind == "extra_forbidden":
-        key = str(loc[-1])
-        message = f"unknown key {key!r}"
-        close = difflib.get_close_matches(key, _fields_at(loc[:-1], document), n=1, cutoff=0.6)
-        if close:
-            message += f" (did you mean {close[0]!r}?)"
-        return message
-    if kind == "missing":
-        return "required key missing"
-    if kind == "union_tag_invalid":
-        expected = err.get("ctx", {}).get("expected_tags", "")
-        return f"unknown type {err['input'].get('type')!r}, expected one of {expected}"
-    return _with_input(message.removeprefix("Value error, "), err)
-
-
-def _with_input(message: str, err: dict[str, Any]) -> str:
-    """Append what was given, unless the message says it already or it is a whole mapping."""
-    if "input" in err and not isinstance(err["input"], dict | list) and "got " not in message:
-        message += f" (got {cell_text(err['input'])})"
-    return message
-
-
-def _validation_message(exc: ValidationError, path: Path, document: Any) -> list[str]:
-    lines = []
-    for err in exc.errors():
-        loc = tuple(err["loc"])
-        text = _describe(err, loc, document)
-        where = _format_loc(loc, document)
-        if not where:  # a model-level check: its message starts with the path it concerns
-            match = re.match(r"^([A-Za-z_][\w.\[\]-]*): ", text)
-            if match:
-                where, text = match.group(1), text[match.end() :]
-                loc = tuple(_split_path(where))
-        prefix = f"{path}:{_line_of(document, list(loc))}: "
-        lines.append(prefix + (f"{where}: {text}" if where else text))
-    return list(dict.fromkeys(lines))
-
-
 def _resolve_paths(campaign: Campaign, base: Path) -> Campaign:
     """Make every file path in the campaign absolute (relative to its folder)."""
 
@@ -301,7 +158,7 @@ def _rig_of(campaign: Campaign, path: Path, document: Any) -> Rig:
         rig_path = campaign.rig.from_file
         if not rig_path.is_file():
             raise CampaignError(
-                f"{path}:{_line_of(document, ['rig', 'from'])}: rig.from: "
+                f"{path}:{line_of(document, ['rig', 'from'])}: rig.from: "
                 f"rig file not found: {rig_path}"
             )
         rig_document = _read_yaml(rig_path)
@@ -311,49 +168,18 @@ def _rig_of(campaign: Campaign, path: Path, document: Any) -> Rig:
                 f"friction, ...), got {'a list' if isinstance(rig_document, list) else 'text'}"
             )
         try:
-            rig = Rig.model_validate(rig_document or {})
-        except ValidationError as exc:
-            raise CampaignError(lines=_rig_message(exc, rig_path, rig_document)) from None
+            rig = build_rig(rig_document or {}, source=str(rig_path), lines=True)
+        except ParameterError as exc:
+            raise CampaignError(str(exc)) from None
     for dotted, value in campaign.rig.set.items():
         try:
             rig = rig.with_overrides({dotted: value})
         except ParameterError as exc:
-            where = f"{path}:{_line_of(document, ['rig', 'set', dotted])}"
+            where = f"{path}:{line_of(document, ['rig', 'set', dotted])}"
             raise CampaignError(
                 f"{where}: rig.set.{printable(dotted)}: {override_problem(exc)}"
             ) from None
     return rig
-
-
-def _rig_message(exc: ValidationError, path: Path, document: Any) -> list[str]:
-    lines = []
-    for err in exc.errors():
-        loc = tuple(err["loc"])
-        lines.append(
-            f"{path}:{_line_of(document, list(loc))}: {_format_loc(loc, document)}: "
-            f"{_describe_rig(err, loc)}"
-        )
-    return lines
-
-
-def _models_of(annotation: Any) -> list[type[BaseModel]]:
-    """The models a field's type names: itself, or each member of a union (friction)."""
-    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
-        return [annotation]
-    return [m for arg in typing.get_args(annotation) for m in _models_of(arg)]
-
-
-def _describe_rig(err: dict[str, Any], loc: tuple[Any, ...]) -> str:
-    if err["type"] == "extra_forbidden":
-        annotation: Any = Rig
-        for key in loc[:-1]:
-            fields = {k: f for m in _models_of(annotation) for k, f in m.model_fields.items()}
-            annotation = fields[key].annotation if key in fields else None
-        names = [name for model in _models_of(annotation) for name in model.model_fields]
-        close = difflib.get_close_matches(str(loc[-1]), names, n=1, cutoff=0.6)
-        hint = f" (did you mean {close[0]!r}?)" if close else ""
-        return f"unknown key {loc[-1]!r}{hint}"
-    return _with_input(err["msg"].removeprefix("Value error, "), err)
 
 
 def check_inside(file: Path, root: Path | None, path: Path, document: Any, field: str) -> None:
@@ -361,7 +187,7 @@ def check_inside(file: Path, root: Path | None, path: Path, document: Any, field
     followed) inside ``root``; ``field`` is where the campaign names it."""
     if root is not None and not Path(file).resolve().is_relative_to(root):
         raise CampaignError(
-            f"{path}:{_line_of(document, _split_path(field))}: {field}: {file} is outside "
+            f"{path}:{line_of(document, split_path(field))}: {field}: {file} is outside "
             f"the campaign's folder {root} (--confine keeps every read inside it)"
         )
 
@@ -378,7 +204,9 @@ def load_campaign(path: Path, confine: bool = False) -> LoadedCampaign:
     try:
         campaign = Campaign.model_validate(document)
     except ValidationError as exc:
-        raise CampaignError(lines=_validation_message(exc, path, document)) from None
+        raise CampaignError(
+            lines=error_lines(exc, Campaign, document, str(path), lines=True)
+        ) from None
     campaign = _resolve_paths(campaign, path.resolve().parent)
     root = path.resolve().parent if confine else None
     if campaign.rig.from_file is not None:
@@ -389,7 +217,7 @@ def load_campaign(path: Path, confine: bool = False) -> LoadedCampaign:
             try:
                 profile.load()
             except QualifyError as exc:
-                line = _line_of(document, ["profiles", name, "file"])
+                line = line_of(document, ["profiles", name, "file"])
                 raise CampaignError(f"{path}:{line}: profiles.{name}.file: {exc}") from None
     for name, load in campaign.loads.items():
         coefficients = getattr(load, "coefficients", None)
@@ -399,7 +227,7 @@ def load_campaign(path: Path, confine: bool = False) -> LoadedCampaign:
             try:
                 coefficients.splines()
             except QualifyError as exc:
-                line = _line_of(document, ["loads", name, "coefficients", "file"])
+                line = line_of(document, ["loads", name, "coefficients", "file"])
                 raise CampaignError(
                     f"{path}:{line}: loads.{name}.coefficients.file: {exc}"
                 ) from None

@@ -8,30 +8,24 @@ from __future__ import annotations
 
 import math
 import re
+from collections.abc import Iterable
 
-from qualify.units import DEG_PER_RAD
+from qualify.units import UNITS
 
-# unit -> (kind, factor to the kind's reference unit)
-UNITS: dict[str, tuple[str, float]] = {
-    "Nm": ("torque", 1.0),
-    "mNm": ("torque", 1e-3),
-    "kNm": ("torque", 1e3),
-    "deg": ("angle", 1.0),
-    "rad": ("angle", DEG_PER_RAD),
-    "mrad": ("angle", 1e-3 * DEG_PER_RAD),
-    "%": ("ratio", 1.0),
-    "pct": ("ratio", 1.0),
-    "s": ("time", 1.0),
-    "ms": ("time", 1e-3),
-    "V": ("voltage", 1.0),
-    "mV": ("voltage", 1e-3),
-    "Hz": ("frequency", 1.0),
-    "A": ("current", 1.0),
-    "mA": ("current", 1e-3),
-    "W": ("power", 1.0),
-    "kW": ("power", 1e3),
-}
-_QUANTITY = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*([A-Za-z%]+)\s*$")
+# ASCII digits only, as a JSON Schema pattern (ECMA-262) reads \d
+NUMBER = r"[-+]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][-+]?[0-9]+)?"
+_QUANTITY = re.compile(rf"^\s*({NUMBER})\s*([A-Za-z%]+)\s*$")
+
+
+def quantity_pattern(units: Iterable[str]) -> str:
+    """The JSON Schema ``pattern`` of a string quantity in one of ``units`` ("0.5 deg")."""
+    names = "|".join(re.escape(unit) for unit in sorted(units, key=lambda u: (-len(u), u)))
+    return rf"^\s*{NUMBER}\s*(?:{names})\s*$"
+
+
+def units_of_kind(unit: str) -> list[str]:
+    """Every unit of the same kind as ``unit`` (what :func:`to_unit` converts from)."""
+    return [u for u, (kind, _) in UNITS.items() if kind == UNITS[unit][0]]
 
 
 class QuantityError(ValueError):
@@ -52,14 +46,16 @@ def to_unit(value: object, unit: str) -> float:
             raise QuantityError(f"expected a number with unit {unit}, got {value!r}")
         number, given = float(match.group(1)), match.group(2)
         if given not in UNITS:
-            known = ", ".join(u for u, (k, _) in UNITS.items() if k == UNITS[unit][0])
+            known = ", ".join(units_of_kind(unit))
             raise QuantityError(f"unknown unit {given!r} in {value!r}, expected one of: {known}")
         kind, factor = UNITS[given]
         target_kind, target_factor = UNITS[unit]
         if kind != target_kind:
-            article = "an" if target_kind[0] in "aeiou" else "a"
-            raise QuantityError(
-                f"expected {article} {target_kind} in {unit}, got {value!r} (a {kind})"
-            )
+            expected, got = (f"{_article(k)} {k}" for k in (target_kind, kind))
+            raise QuantityError(f"expected {expected} in {unit}, got {value!r} ({got})")
         return number * factor / target_factor
     raise QuantityError(f"expected a number with unit {unit}, got {value!r}")
+
+
+def _article(noun: str) -> str:
+    return "an" if noun[0] in "aeiou" else "a"

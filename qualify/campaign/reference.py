@@ -8,19 +8,90 @@ from __future__ import annotations
 import json
 from typing import Any
 
-from qualify.campaign.schema import Campaign
-from qualify.evaluate.criteria import METRICS
+from qualify.campaign.json_schema import SCHEMA_ID, campaign_json_schema, kinds_of
+from qualify.evaluate.metrics import METRICS
 
-HEADER = """# Campaign authoring reference
+HEADER = f"""# Campaign authoring reference
 
 Generated from the schema by `qualify schema --markdown`; do not edit by hand.
 A campaign is a YAML file; `qualify validate FILE` checks it and `qualify schema`
 prints the JSON Schema for editors. Units are SI and named in the keys; angles
 and other edge units say so (`_deg`, `_Hz`, `_pct`).
+
+The JSON Schema (`schema/campaign.schema.json`, draft 2020-12) has the `$id`
+`{SCHEMA_ID}`: the project has no web address, so the id is
+a name in the reserved `.invalid` domain, one per version of qualify, not a
+place to download it from; editors read the file named by the
+`# yaml-language-server: $schema=` line at the top of each campaign. It
+checks every key's type, range and pattern (limits: a number and a unit of the
+metric's kind), the keys of the kind a `type` (or `distribution`) names, and
+which sections go together. `qualify validate` checks, beyond it: that
+criterion ids are unique, that the names in the matrix are defined, parameter
+paths and their values (`rig.set`, matrix axes, dispersions), cross-field
+rules inside a section (a uniform dispersion's `high` above `low`, waypoint
+times increasing, a fuzzy input's `maximum` above `minimum`, the storage rate
+dividing the control rate ...), every file a campaign names and what it
+holds, and what the campaign costs.
 """
 
 
 FOOTER = """
+## Parameter paths
+
+`rig.set`, a matrix axis and a Monte Carlo dispersion name one parameter by
+its dotted path: `shaft.stiffness_Nm_per_rad` inside `rig.set`, and, in the
+matrix and the dispersions, from the part of the run it is in
+(`rig.shaft.stiffness_Nm_per_rad`, `controller.lambda_1_per_s`,
+`load.gradient_Nm_per_deg`, `profile.frequency_Hz`,
+`torque_reference.frequency_Hz`). The rules are the same everywhere
+(`qualify/validation.py`): a mapping given for a group of parameters changes
+the keys it names and the others keep their values, unless it names another
+kind (`model` of the rig's friction, `type` of a controller, load or profile):
+then that kind's defaults stand for what it does not give; setting `model` or
+`type` alone starts the group from the new kind's defaults too. A path that
+does not exist is refused with the line that names it and the closest name
+(`no parameter 'stifness' (did you mean 'stiffness_Nm_per_rad'?)`).
+
+## The run matrix: which runs an axis, a dispersion and a criterion reach
+
+A run is one choice of profile, load and controller, times the values of
+the parameter axes that reach it, times the Monte Carlo draws. A campaign
+with both `loads` and a `torque_reference` has the torque reference as one
+more choice of the load axis, named `torque_reference`: those runs track the
+sine directly (double-ten), the others the load calculated from the angle.
+
+A path reaches the runs that have what it names: `rig.*` every run;
+`profile.*`, `load.*`, `controller.*` and `torque_reference.*` every run
+that has that part (a profile without the parameter is an error naming the
+profile); `profiles.<name>.*`, `loads.<name>.*` and `controllers.<name>.*`
+the runs of that one profile, load or controller. An axis multiplies the runs
+it reaches and leaves the others single, so `matrix:
+{profiles.chirp.end_frequency_Hz: [4, 8]}` next to a sine profile gives one
+sine run and two chirp runs, and `torque_reference.frequency_Hz: [5, 20]`
+in a campaign of loads and a torque reference multiplies only the
+torque-reference runs. A path that reaches no run is an error. A dispersion
+is drawn for every run (so every matrix point meets the same draws) and
+applied where it reaches; the dispersions of a draw are applied together, so
+a constraint between two of them (a friction's static torque at least its
+Coulomb torque) is checked on the drawn values: a draw that breaks it is an
+error naming the run and its values, or drawn again with
+`monte_carlo.invalid_draws: redraw`.
+
+The actuator mode is the campaign's: with `actuator: coupled` the
+torque-reference runs follow their profile too (the double-ten with the
+actuator moving, the seed's disturbance case); a double-ten with the
+actuator locked is a campaign of its own. Each run's seed (its sensor noise)
+comes from its Monte Carlo draw and its position in the matrix, so adding an
+axis changes the noise of runs it does not reach: `qualify compare` then
+sees their noise change.
+
+A criterion judges every run unless it says `applies_to`: keys are `profile`,
+`load`, `controller` or a parameter axis of the matrix, values one choice or
+a list (`applies_to: {load: torque_reference}`). Statistics, yields and
+junit.xml count the runs a criterion judges; the run matrix shows `n/a`
+elsewhere. A double-ten criterion that would judge a run tracking a load,
+and a criterion that judges no run, are errors naming the criterion's line.
+
 ## Files, paths and trust
 
 Every file a campaign names (`rig.from`, a recorded profile's `file`, a
@@ -55,6 +126,9 @@ estimate is checked to be within a factor of two of what a campaign writes.
 
 
 def _type(prop: dict[str, Any]) -> str:
+    kinds = kinds_of(prop)
+    if kinds is not None:
+        return " or ".join(_type({"$ref": ref}) for ref in kinds)
     if "$ref" in prop:
         return prop["$ref"].split("/")[-1]
     if "anyOf" in prop:
@@ -100,17 +174,26 @@ def _table(model: dict[str, Any]) -> list[str]:
     return rows
 
 
+def _paragraphs(description: str) -> list[str]:
+    """A model's docstring as Markdown paragraphs (each followed by a blank line)."""
+    lines = []
+    for paragraph in description.strip().split("\n\n"):
+        lines += [" ".join(line.strip() for line in paragraph.splitlines()), ""]
+    return lines
+
+
 def render_reference() -> str:
     """The Markdown reference of every campaign key and every metric."""
-    schema = Campaign.model_json_schema(by_alias=True)
+    schema = campaign_json_schema()
     lines = [HEADER, "## Top level (`Campaign`)", "", *_table(schema), ""]
     for name, model in sorted(schema.get("$defs", {}).items()):
         if "properties" not in model:
             continue
-        description = (model.get("description") or "").strip().replace("\n", " ")
-        lines += [f"## `{name}`", "", description, "", *_table(model), ""]
+        lines += [f"## `{name}`", "", *_paragraphs(model.get("description") or ""), *_table(model)]
+        lines.append("")
     lines += ["## Metrics", "", "| metric | unit | limit is | meaning |", "|---|---|---|---|"]
     for metric in METRICS.values():
         sense = "an upper bound" if metric.sense == "max" else "a lower bound"
-        lines.append(f"| `{metric.name}` | {metric.unit} | {sense} | {metric.description} |")
+        meaning = metric.description.replace("|", "\\|")  # a cell's | would end it
+        lines.append(f"| `{metric.name}` | {metric.unit} | {sense} | {meaning} |")
     return "\n".join([*lines, FOOTER]).rstrip() + "\n"

@@ -12,12 +12,21 @@ import math
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import Field, TypeAdapter, field_validator, model_validator
+from pydantic import (
+    ConfigDict,
+    Field,
+    GetCoreSchemaHandler,
+    GetJsonSchemaHandler,
+    TypeAdapter,
+    field_validator,
+    model_validator,
+)
+from pydantic_core import core_schema
 
-from qualify.campaign.quantities import QuantityError, to_unit
+from qualify.campaign.quantities import QuantityError, quantity_pattern, to_unit, units_of_kind
 from qualify.control import AdaptiveFuzzySlidingMode, OpenLoop, PidFeedforward, SlidingMode
-from qualify.evaluate.criteria import METRICS
-from qualify.fields import Finite, NonNegative, Positive, StrictModel
+from qualify.evaluate.metrics import METRICS
+from qualify.fields import Finite, NonNegative, Positive, StrictModel, given_in_json
 from qualify.io.tables import cell_text
 from qualify.loads import HingeMomentLoad, ProportionalLoad
 from qualify.profiles import (
@@ -30,6 +39,8 @@ from qualify.profiles import (
     StepSequenceProfile,
     TrapezoidProfile,
 )
+from qualify.units import UNITS
+from qualify.validation import did_you_mean
 
 Identifier = Annotated[str, Field(pattern=r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,63}$")]
 ControllerSpec = Annotated[
@@ -47,23 +58,55 @@ ProfileSpec = Annotated[
     Field(discriminator="type"),
 ]
 LoadSpec = Annotated[ProportionalLoad | HingeMomentLoad, Field(discriminator="type")]
-ADAPTERS = {  # validate one part of a run specification (expand and the workers use them)
-    "controller": TypeAdapter(ControllerSpec),
-    "load": TypeAdapter(LoadSpec),
-    "profile": TypeAdapter(ProfileSpec),
-}
-MetricName = Literal[tuple(METRICS)]  # type: ignore[valid-type]
+PARTS = {"controller": ControllerSpec, "load": LoadSpec, "profile": ProfileSpec}
+# validate one part of a run specification (expand and the workers use them)
+ADAPTERS = {name: TypeAdapter(part) for name, part in PARTS.items()}
+
+
+def _known_metric(name: str) -> str:
+    if name not in METRICS:
+        raise ValueError(
+            f"unknown metric {name!r}{did_you_mean(name, METRICS)}; the metrics are listed "
+            "in docs/campaigns.md (a plug-in's metric needs qualify --plugin FILE)"
+        )
+    return name
+
+
+class _MetricNames:
+    """The names in METRICS when a campaign is validated or the schema written, so that
+    metrics a plug-in registers (``qualify --plugin``) are names like the built-in ones."""
+
+    def __get_pydantic_core_schema__(self, source: Any, handler: GetCoreSchemaHandler) -> Any:
+        return core_schema.no_info_after_validator_function(_known_metric, handler(source))
+
+    def __get_pydantic_json_schema__(self, schema: Any, handler: GetJsonSchemaHandler) -> Any:
+        return {"type": "string", "enum": list(METRICS)}
+
+
+MetricName = Annotated[str, _MetricNames()]
 PARAMETER_ROOTS = ("rig", "controller", "load", "profile", "torque_reference")
 SELECTOR_AXES = {"profile": "profiles", "load": "loads", "controller": "controllers"}
+LOAD_REFERENCE = "torque_reference"  # the load axis's choice for the campaign's torque reference
+NAMED_ROOTS = {group: axis for axis, group in SELECTOR_AXES.items()}  # profiles.<name> -> profile
 # A mapping keyed by Identifier: pydantic's JSON Schema gives the name pattern as
 # patternProperties, which alone lets any other key through with any value; say it does not.
 NAMES_ONLY = {"additionalProperties": False}
+# JSON Schema: a parameter path as `_check_path` reads it, `<root>.<parameter>` or
+# `<group>.<name>.<parameter>` (the names and parameters it then checks, a schema cannot see)
+PARAMETER_PATH = (
+    rf"^(?:{'|'.join(PARAMETER_ROOTS)})\.[\s\S]"
+    rf"|^(?:{'|'.join(SELECTOR_AXES.values())})\.[^.]*\.[\s\S]"
+)
+NON_EMPTY_MAPPING = {"type": "object", "minProperties": 1}
 
 
 class CampaignInfo(StrictModel):
     """Who and what the campaign is about."""
 
-    name: Identifier = Field(description="Campaign id; also the name of its output folder.")
+    name: Identifier = Field(
+        description="Campaign id; also the name of its output folder.",
+        json_schema_extra={"pattern": r"^[A-Za-z0-9][A-Za-z0-9_-]{0,63}$"},  # no '.'
+    )
     description: str = Field("", description="One or two sentences for the report.")
 
     @field_validator("name")
@@ -139,37 +182,71 @@ class ExecutionSpec(StrictModel):
 
 
 class SineTorqueReference(StrictModel):
-    """A sinusoidal torque reference (instead of a load), e.g. for double-ten tests."""
+    """A sinusoidal torque reference tracked directly, e.g. for double-ten tests (the load
+    axis's `torque_reference` choice in a campaign that also has loads)."""
 
-    type: Literal["sine"] = "sine"
-    amplitude_Nm: Positive = Field(10.0, description="[Nm]")
-    frequency_Hz: Positive = Field(10.0, description="[Hz]")
-    offset_Nm: Finite = Field(0.0, description="[Nm]")
+    type: Literal["sine"] = Field("sine", description="`sine`, the only kind (may be left out).")
+    amplitude_Nm: Positive = Field(10.0, description="Amplitude of the torque reference [Nm].")
+    frequency_Hz: Positive = Field(10.0, description="Frequency [Hz].")
+    offset_Nm: Finite = Field(0.0, description="Constant added to the reference [Nm].")
 
 
 class WindowSpec(StrictModel):
     """Evaluation window: from start_s to end_s (default: to the end)."""
 
-    start_s: NonNegative = Field(0.0, description="[s]")
-    end_s: Positive | None = Field(None, description="[s]")
+    start_s: NonNegative = Field(0.0, description="Start of the window [s].")
+    end_s: Positive | None = Field(None, description="End of the window [s]; none: the run's end.")
+
+
+def _limit_in_the_metric_unit(schema: dict[str, Any]) -> None:
+    """JSON Schema: a string limit is a number and a unit of the metric's kind (the check of
+    ``_limit_has_the_metric_unit``), for the metrics known when the schema is written."""
+    by_kind: dict[tuple[str, ...], list[str]] = {}
+    for metric in METRICS.values():
+        if metric.unit in UNITS:
+            by_kind.setdefault(tuple(units_of_kind(metric.unit)), []).append(metric.name)
+    schema["allOf"] = [
+        {
+            "if": given_in_json("metric", {"enum": names}),
+            "then": {"properties": {"limit": _quantity(units)}},
+        }
+        for units, names in by_kind.items()
+    ]
+
+
+def _quantity(units: Any) -> dict[str, Any]:
+    """JSON Schema: a number, or a string "number unit" in one of ``units``."""
+    return {"anyOf": [{"type": "number"}, {"type": "string", "pattern": quantity_pattern(units)}]}
 
 
 class CriterionSpec(StrictModel):
     """One requirement: a metric over a window against a limit."""
 
+    model_config = ConfigDict(json_schema_extra=_limit_in_the_metric_unit)
+
     id: Identifier = Field(description="Criterion id, unique in the campaign (e.g. TT-1).")
     requirement: str = Field("", description="Reference to the requirement it verifies.")
     metric: MetricName = Field(description="What is measured; see the metric table.")
     limit: float | str = Field(
-        description="Limit in the metric's unit: a number, or a string with a unit "
-        "(`2 Nm`, `0.5 deg`, `1 %`)."
+        description="Limit in the metric's unit: a number, or a string with a unit of the "
+        f"same kind (`2 Nm`, `0.5 deg`, `1 %`; units: {', '.join(UNITS)}).",
+        json_schema_extra=lambda schema: schema.update(_quantity(UNITS)),
     )
-    window: WindowSpec = Field(default_factory=WindowSpec)
+    window: WindowSpec = Field(
+        default_factory=WindowSpec, description="The part of the run judged; default: all of it."
+    )
     reading: Literal["measured", "true"] = Field(
         "measured",
         description="Judge what the rig measures (torque flange, actuator-side encoder), as a "
         "real rig would, or the simulated plant's true values (`true`: for characterising "
         "the model, not for a verdict on hardware).",
+    )
+    applies_to: dict[str, Any] = Field(
+        default_factory=dict,
+        description="Judge only the runs of these matrix choices (every run by default): each "
+        "key a selector axis (`profile`, `load`, `controller`) or a parameter axis of the "
+        "matrix, its value one choice or a list of them, e.g. `{load: torque_reference}`, "
+        "`{controller: [afsmc, smc]}`. A run is judged when it matches every key.",
     )
     min_yield_pct: Annotated[float, Field(gt=0.0, le=100.0)] | None = Field(
         None,
@@ -204,6 +281,18 @@ class CriterionSpec(StrictModel):
         return to_unit(self.limit, METRICS[self.metric].unit)
 
 
+def _alternatives(*groups: tuple[str, ...]) -> list[dict[str, Any]]:
+    """JSON Schema: for ``oneOf``, each group of keys given as numbers (not null)."""
+    return [
+        {"required": list(keys), "properties": {key: {"type": "number"} for key in keys}}
+        for keys in groups
+    ]
+
+
+_NORMAL_ONLY, _UNIFORM_ONLY = ("sigma", "sigma_pct"), ("low", "high", "spread_pct")
+NULL = {"type": "null"}
+
+
 class Dispersion(StrictModel):
     """A random dispersion of one numeric parameter around its nominal value.
 
@@ -212,13 +301,48 @@ class Dispersion(StrictModel):
     ``low``/``high`` (absolute) or ``spread_pct`` (nominal +- spread).
     """
 
-    distribution: Literal["normal", "uniform"]
-    sigma: Positive | None = None
-    sigma_pct: Positive | None = None
-    clip_sigma: Positive = 3.0
-    low: Finite | None = None
-    high: Finite | None = None
-    spread_pct: Positive | None = None
+    # JSON Schema: the keys of each distribution, as `_complete` checks them (but high > low)
+    model_config = ConfigDict(
+        json_schema_extra={
+            "allOf": [
+                {
+                    "if": given_in_json("distribution", {"const": "normal"}),
+                    "then": {
+                        "oneOf": _alternatives(("sigma",), ("sigma_pct",)),
+                        "properties": dict.fromkeys(_UNIFORM_ONLY, NULL),
+                    },
+                },
+                {
+                    "if": given_in_json("distribution", {"const": "uniform"}),
+                    "then": {
+                        "oneOf": _alternatives(("low", "high"), ("spread_pct",)),
+                        "properties": dict.fromkeys(_NORMAL_ONLY, NULL),
+                    },
+                },
+            ]
+        }
+    )
+
+    distribution: Literal["normal", "uniform"] = Field(
+        description="normal (give sigma or sigma_pct) or uniform (give low and high, or "
+        "spread_pct)."
+    )
+    sigma: Positive | None = Field(
+        None, description="Normal: standard deviation, in the parameter's unit."
+    )
+    sigma_pct: Positive | None = Field(
+        None, description="Normal: standard deviation in % of the nominal value."
+    )
+    clip_sigma: Positive = Field(
+        3.0, description="Normal: draws are truncated at this many standard deviations."
+    )
+    low: Finite | None = Field(None, description="Uniform: lower bound, in the parameter's unit.")
+    high: Finite | None = Field(
+        None, description="Uniform: upper bound, in the parameter's unit (above low)."
+    )
+    spread_pct: Positive | None = Field(
+        None, description="Uniform: nominal +- this % of the nominal value."
+    )
 
     @model_validator(mode="after")
     def _complete(self) -> Dispersion:
@@ -242,14 +366,66 @@ class Dispersion(StrictModel):
 class MonteCarloSpec(StrictModel):
     """Monte Carlo: this many runs per matrix point, each with its own dispersed parameters."""
 
-    runs: Annotated[int, Field(ge=1, le=100_000)]
-    dispersions: dict[str, Dispersion] = Field(
-        min_length=1, description="Parameter path (e.g. `rig.shaft.stiffness_Nm_per_rad`)."
+    runs: Annotated[int, Field(ge=1, le=100_000)] = Field(
+        description="Draws per matrix point (1 to 100000), each with its own seed."
     )
+    dispersions: dict[str, Dispersion] = Field(
+        min_length=1,
+        description="Parameter path (e.g. `rig.shaft.stiffness_Nm_per_rad`).",
+        json_schema_extra={"propertyNames": {"pattern": PARAMETER_PATH}},
+    )
+    invalid_draws: Literal["error", "redraw"] = Field(
+        "error",
+        description="A draw whose values break a constraint between parameters (a friction's "
+        "static torque below its Coulomb torque): `error` names the run and its values; "
+        "`redraw` draws that run's values again from the same stream (deterministic; it "
+        "truncates the joint distribution to what the rig accepts).",
+    )
+
+
+def _campaign_rules(schema: dict[str, Any]) -> None:
+    """JSON Schema: the checks of ``Campaign._consistent`` (and of the cost estimate) a schema
+    can state: which sections go together. The others (unique criterion ids, names in the
+    matrix that exist, parameter paths and values, files) only ``qualify validate`` checks."""
+    double_ten = [name for name in METRICS if name.startswith("double_ten")]
+    has_profiles = given_in_json("profiles", NON_EMPTY_MAPPING)
+
+    def some_criterion(schema: dict[str, Any]) -> dict[str, Any]:
+        return given_in_json("criteria", {"type": "array", "contains": schema})
+
+    schema["allOf"] = [
+        {  # the load axis's name for the torque reference
+            "if": given_in_json("torque_reference", {"type": "object"}),
+            "then": {"properties": {"loads": {"properties": {LOAD_REFERENCE: False}}}},
+        },
+        {
+            "if": {
+                "anyOf": [
+                    given_in_json("loads", NON_EMPTY_MAPPING),
+                    {"not": given_in_json("actuator", {"const": "locked"})},
+                ]
+            },
+            "then": has_profiles,
+        },
+        {
+            "if": {"not": has_profiles},
+            "then": given_in_json("simulation", given_in_json("duration_s", {"type": "number"})),
+        },
+        {
+            "if": some_criterion(given_in_json("metric", {"enum": double_ten})),
+            "then": given_in_json("torque_reference", {"type": "object"}),
+        },
+        {
+            "if": some_criterion(given_in_json("min_yield_pct", {"type": "number"})),
+            "then": given_in_json("monte_carlo", {"type": "object"}),
+        },
+    ]
 
 
 class Campaign(StrictModel):
     """A qualification campaign."""
+
+    model_config = ConfigDict(json_schema_extra=_campaign_rules)
 
     campaign: CampaignInfo = Field(description="Name, description, unit under test.")
     seed: Annotated[int, Field(ge=0, lt=2**63)] = Field(
@@ -281,7 +457,9 @@ class Campaign(StrictModel):
         json_schema_extra=NAMES_ONLY,
     )
     torque_reference: SineTorqueReference | None = Field(
-        None, description="A direct sinusoidal torque reference instead of a load."
+        None,
+        description="A sinusoidal torque reference tracked directly (double-ten); with loads "
+        "too, one more choice of the load axis, named `torque_reference`.",
     )
     controllers: dict[Identifier, ControllerSpec] = Field(
         min_length=1,
@@ -295,6 +473,20 @@ class Campaign(StrictModel):
         default_factory=dict,
         description="Axes of the run matrix: `profile`, `load`, `controller` (lists of names) "
         "or a parameter path (a list of values).",
+        json_schema_extra={
+            "properties": {
+                axis: {
+                    "type": "array",
+                    "minItems": 1,
+                    "items": {"type": "string"},
+                    "description": f"Names of the {group} to run; default: all of them.",
+                }
+                for axis, group in SELECTOR_AXES.items()
+            },
+            "propertyNames": {
+                "anyOf": [{"enum": list(SELECTOR_AXES)}, {"pattern": PARAMETER_PATH}]
+            },
+        },
     )
     monte_carlo: MonteCarloSpec | None = Field(
         None, description="Monte Carlo draws per matrix point, with parameter dispersions."
@@ -306,36 +498,96 @@ class Campaign(StrictModel):
         duplicates = sorted({i for i in ids if ids.count(i) > 1})
         if duplicates:
             raise ValueError(f"criteria: duplicate id(s) {', '.join(duplicates)}")
-        if self.loads and self.torque_reference is not None:
-            raise ValueError("give loads or a torque_reference, not both")
-        if (self.loads or self.actuator != "locked") and not self.profiles:
-            raise ValueError(f"actuator {self.actuator!r} and loads need at least one profile")
+        if self.loads and not self.profiles:
+            raise ValueError(
+                "loads: a load is calculated from the actuator's angle, which follows a "
+                "profile: give at least one profile"
+            )
+        if self.actuator != "locked" and not self.profiles:
+            raise ValueError(
+                f"actuator: the {self.actuator} actuator follows a profile: give at least one "
+                "profile (or actuator: locked)"
+            )
+        if self.torque_reference is not None and LOAD_REFERENCE in self.loads:
+            raise ValueError(
+                f"loads.{LOAD_REFERENCE}: the name is the campaign's torque_reference on the "
+                "load axis: name the load otherwise"
+            )
         for axis, group in SELECTOR_AXES.items():
             for name in self.matrix.get(axis, []):
                 if not isinstance(name, str):  # a mapping or a list is no name (nor hashable)
                     raise ValueError(
                         f"matrix.{axis}: expected names of {group}, got {cell_text(name)}"
                     )
-                if name not in getattr(self, group):
-                    known = ", ".join(getattr(self, group)) or "none"
-                    raise ValueError(f"matrix.{axis}: no {axis} named {name!r} (defined: {known})")
+                self._check_name(f"matrix.{axis}", axis, name)
         for axis in self.matrix:
-            if axis not in SELECTOR_AXES and axis.split(".")[0] not in PARAMETER_ROOTS:
-                raise ValueError(
-                    f"matrix.{axis}: expected profile, load, controller or a parameter path "
-                    f"starting with one of {', '.join(PARAMETER_ROOTS)}"
-                )
+            if axis not in SELECTOR_AXES:
+                self._check_path(f"matrix.{axis}", axis, "profile, load, controller or ")
         for path in self.monte_carlo.dispersions if self.monte_carlo else ():
-            if path.split(".")[0] not in PARAMETER_ROOTS:
-                raise ValueError(
-                    f"monte_carlo.dispersions.{path}: expected a parameter path starting "
-                    f"with one of {', '.join(PARAMETER_ROOTS)}"
-                )
-        needs_sine = [c.id for c in self.criteria if c.metric.startswith("double_ten")]
+            self._check_path(f"monte_carlo.dispersions.{path}", path)
+        for i, criterion in enumerate(self.criteria):
+            self._check_selection(f"criteria[{i}].applies_to", criterion.applies_to)
+        needs_sine = [i for i, c in enumerate(self.criteria) if c.metric.startswith("double_ten")]
         if needs_sine and self.torque_reference is None:
             raise ValueError(
-                f"criteria {', '.join(needs_sine)}: double-ten metrics need a torque_reference"
+                f"criteria[{needs_sine[0]}].metric: double-ten metrics need a torque_reference"
             )
         if self.monte_carlo is None and any(c.min_yield_pct for c in self.criteria):
             raise ValueError("criteria: min_yield_pct needs a monte_carlo section")
         return self
+
+    def _names(self, axis: str) -> list[str]:
+        """The names a selector axis may hold: its group's, and on the load axis the
+        torque reference's when the campaign has one."""
+        names = list(getattr(self, SELECTOR_AXES[axis]))
+        if axis == "load" and self.torque_reference is not None:
+            names.append(LOAD_REFERENCE)
+        return names
+
+    def _check_name(self, where: str, axis: str, name: str) -> None:
+        names = self._names(axis)
+        if name not in names:
+            known = ", ".join(names) or "none"
+            raise ValueError(
+                f"{where}: no {axis} named {name!r}{did_you_mean(name, names)} (defined: {known})"
+            )
+
+    def _check_path(self, where: str, path: str, besides: str = "") -> None:
+        """A parameter path starts with a part of a run, or names one profile, load or
+        controller (``profiles.<name>.``)."""
+        root, _, rest = path.partition(".")
+        if root in NAMED_ROOTS:
+            name, _, inside = rest.partition(".")
+            if not inside:
+                raise ValueError(f"{where}: expected {root}.<name>.<parameter>")
+            self._check_name(where, NAMED_ROOTS[root], name)
+            return
+        if root not in PARAMETER_ROOTS:
+            roots = ", ".join([*PARAMETER_ROOTS, *(f"{g}.<name>" for g in NAMED_ROOTS)])
+            raise ValueError(
+                f"{where}: expected {besides}a parameter path starting with one of {roots}"
+            )
+
+    def _check_selection(self, where: str, selection: dict[str, Any]) -> None:
+        """``applies_to``: keys are selector axes or the matrix's parameter axes, values
+        among that axis's choices."""
+        for key, wanted in selection.items():
+            values = wanted if isinstance(wanted, list) else [wanted]
+            if key in SELECTOR_AXES:
+                for name in values:
+                    if not isinstance(name, str):
+                        raise ValueError(f"{where}.{key}: expected names, got {cell_text(name)}")
+                    self._check_name(f"{where}.{key}", key, name)
+            elif key in self.matrix:
+                for value in values:
+                    if value not in self.matrix[key]:
+                        raise ValueError(
+                            f"{where}.{key}: {cell_text(value)} is not a value of matrix.{key} "
+                            f"({', '.join(cell_text(v) for v in self.matrix[key])})"
+                        )
+            else:
+                axes = [*SELECTOR_AXES, *(k for k in self.matrix if k not in SELECTOR_AXES)]
+                raise ValueError(
+                    f"{where}: no axis {key!r}{did_you_mean(key, axes)}; expected one of "
+                    f"{', '.join(axes)}"
+                )

@@ -68,10 +68,18 @@ class FuzzyInput(StrictModel):
 
     signal: Literal[
         "omega_m", "omega_a", "theta_a", "torque", "torque_ref", "torque_error", "sliding"
-    ]
-    minimum: Finite
-    maximum: Finite
-    sets: Annotated[int, Field(ge=2, le=MAX_SETS)] = 7
+    ] = Field(
+        description="omega_m, omega_a: motor and actuator speed [rad/s]; theta_a: actuator "
+        "angle [rad]; torque, torque_ref, torque_error: measured, reference and error [Nm]; "
+        "sliding: the sliding variable s [Nm/s]."
+    )
+    minimum: Finite = Field(description="Centre of the first set, in the signal's SI unit.")
+    maximum: Finite = Field(
+        description="Centre of the last set, in the signal's SI unit (above minimum)."
+    )
+    sets: Annotated[int, Field(ge=2, le=MAX_SETS)] = Field(
+        7, description=f"Number of Gaussian sets (2 to {MAX_SETS}), centres evenly spaced."
+    )
     width_factor: Annotated[float, Field(ge=0.05, le=10.0)] = Field(
         1.0,
         description="Gaussian width sigma in units of the centre spacing (at least 0.05: "
@@ -95,6 +103,8 @@ class FuzzySystem(StrictModel):
         ],
         min_length=1,
         max_length=MAX_INPUTS,
+        description=f"One to {MAX_INPUTS} inputs; the rules are every combination of their "
+        "sets (one adaptive weight each).",
     )
 
     @property

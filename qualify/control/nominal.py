@@ -12,19 +12,29 @@ dispersed) parameters. The reduced torque-loop model (seed Eq. 7, derived in
 
 from __future__ import annotations
 
+from pydantic import Field
+
 from qualify.fields import NonNegative, Positive, StrictModel
+
+NOMINAL = "The rig as the controller's design model knows it (default: the seed's values)."
 
 
 class NominalRig(StrictModel):
     """Nominal loading-motor and shaft parameters the controller is designed with."""
 
-    inertia_kg_m2: Positive = 0.04
-    resistance_ohm: Positive = 7.5
-    torque_constant_Nm_per_A: Positive = 5.7325
-    back_emf_constant_V_s_per_rad: Positive = 5.7325
-    viscous_damping_Nm_s_per_rad: NonNegative = 0.244
-    stiffness_Nm_per_rad: Positive = 950.0
-    amplifier_gain_V_per_V: Positive = 10.0
+    inertia_kg_m2: Positive = Field(0.04, description="Loading-motor inertia J [kg m^2].")
+    resistance_ohm: Positive = Field(7.5, description="Stator resistance R [ohm].")
+    torque_constant_Nm_per_A: Positive = Field(5.7325, description="Torque constant k_t [Nm/A].")
+    back_emf_constant_V_s_per_rad: Positive = Field(
+        5.7325, description="Back-EMF constant k_b [V s/rad]."
+    )
+    viscous_damping_Nm_s_per_rad: NonNegative = Field(
+        0.244, description="Viscous damping B [Nm s/rad]."
+    )
+    stiffness_Nm_per_rad: Positive = Field(950.0, description="Shaft stiffness K_s [Nm/rad].")
+    amplifier_gain_V_per_V: Positive = Field(
+        10.0, description="Amplifier gain k_u [V/V]: motor volts per volt of u."
+    )
 
     @property
     def a(self) -> float:

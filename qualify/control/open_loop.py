@@ -32,7 +32,9 @@ class OpenLoopRecord(NamedTuple):
 class OpenLoop(TorqueController):
     """Amplifier input taken from a sine signal; all zero gives an uncompensated motor."""
 
-    type: Literal["open_loop"] = "open_loop"
+    type: Literal["open_loop"] = Field(
+        "open_loop", description="`open_loop`: selects this controller."
+    )
     amplitude_V: Finite = Field(0.0, description="Sine amplitude [V].")
     frequency_Hz: NonNegative = Field(0.0, description="Sine frequency [Hz].")
     phase_rad: Finite = Field(0.0, description="Phase at t = 0 [rad].")

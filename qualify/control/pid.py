@@ -34,7 +34,7 @@ from qualify.control.interface import (
     M_TORQUE_REF_RATE,
     TorqueController,
 )
-from qualify.control.nominal import NominalRig
+from qualify.control.nominal import NOMINAL, NominalRig
 from qualify.fields import NonNegative, Positive
 from qualify.jit import jit
 from qualify.kinds import make_record
@@ -63,8 +63,8 @@ class PidRecord(NamedTuple):
 class PidFeedforward(TorqueController):
     """PID on the torque error plus structure-invariance feedforward of the actuator's motion."""
 
-    type: Literal["pid_ff"] = "pid_ff"
-    nominal: NominalRig = Field(default_factory=NominalRig)
+    type: Literal["pid_ff"] = Field("pid_ff", description="`pid_ff`: selects this controller.")
+    nominal: NominalRig = Field(default_factory=NominalRig, description=NOMINAL)
     kp_V_per_Nm: NonNegative = Field(0.1, description="Proportional gain [V/Nm].")
     ki_V_per_Nm_s: NonNegative = Field(30.0, description="Integral gain [V/(Nm s)].")
     kd_V_s_per_Nm: NonNegative = Field(1e-3, description="Derivative gain [V s/Nm].")

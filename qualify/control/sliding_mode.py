@@ -50,7 +50,7 @@ from qualify.control.interface import (
     M_TORQUE_REF_RATE,
     TorqueController,
 )
-from qualify.control.nominal import NominalRig
+from qualify.control.nominal import NOMINAL, NominalRig
 from qualify.fields import NonNegative, Positive
 from qualify.jit import jit
 from qualify.kinds import make_record, zero_record
@@ -90,8 +90,8 @@ DIAGNOSTICS = ("sliding_Nm_s", "fuzzy_estimate_Nm_s2", "measured_term_Nm_s2", "t
 class SlidingMode(TorqueController):
     """Sliding-mode control with the measurable part of f compensated (no fuzzy term)."""
 
-    type: Literal["smc"] = "smc"
-    nominal: NominalRig = Field(default_factory=NominalRig)
+    type: Literal["smc"] = Field("smc", description="`smc`: selects this controller.")
+    nominal: NominalRig = Field(default_factory=NominalRig, description=NOMINAL)
     lambda_1_per_s: Positive = Field(500.0, description="Sliding-surface slope lambda [1/s].")
     K_d_1_per_s: Positive = Field(1000.0, description="Reaching gain K_d [1/s].")
     switching_gain_Nm_s2: NonNegative = Field(2.0e4, description="Switching gain w [Nm/s^2].")
@@ -153,8 +153,12 @@ class AdaptiveFuzzySlidingMode(SlidingMode):
     ten orders above the seed's 1e-4.
     """
 
-    type: Literal["afsmc"] = "afsmc"
-    fuzzy: FuzzySystem = Field(default_factory=FuzzySystem)
+    type: Literal["afsmc"] = Field("afsmc", description="`afsmc`: selects this controller.")
+    fuzzy: FuzzySystem = Field(
+        default_factory=FuzzySystem,
+        description="The fuzzy system whose adaptive weights estimate the unknown part of f; "
+        "default: motor speed (9 sets) x measured torque (5 sets).",
+    )
     adaptation_gain_1_per_s2: NonNegative = Field(
         2.0e6, description="gamma of d theta/dt = -gamma s xi [1/s^2]."
     )

@@ -1,349 +1,30 @@
 """Criteria: a metric over an evaluation window, against a limit, with a margin and a verdict.
 
-Every metric has a unit and a sense: ``max`` metrics pass when value <= limit
-(errors, peaks, times), ``min`` metrics when value >= limit (suppression).
-The margin is how far inside the limit the value is (negative: outside), in
-the metric's unit.
+The metrics themselves (what each computes, its unit and sense) are in
+``qualify.evaluate.metrics``; this module cuts the window, judges the value
+against the limit and combines verdicts. The margin is how far inside the
+limit the value is (negative: outside), in the metric's unit.
 """
 
 from __future__ import annotations
 
+import cmath
 import math
-from collections.abc import Callable
-from dataclasses import dataclass, field, replace
-from typing import Literal
+from dataclasses import dataclass, replace
 
 import numpy as np
 import pandas as pd
 
-from qualify.evaluate.metrics import TrackingError, phasor, tracking_error
+from qualify.evaluate.metrics import (
+    MEASURED,
+    METRICS,
+    EvaluationError,
+    RunContext,
+    torque_response,
+)
 
 PASS, FAIL, ERROR = "pass", "fail", "error"
-MEASURED, TRUE = "measured", "true"
-# the columns a criterion reads for the actual torque and actuator angle
-READINGS: dict[str, dict[str, str]] = {
-    MEASURED: {"torque": "torque_meas_Nm", "angle": "theta_a_meas_rad"},
-    TRUE: {"torque": "torque_load_Nm", "angle": "theta_a_rad"},
-}
 _SEVERITY = {PASS: 0, FAIL: 1, ERROR: 2}
-
-
-class EvaluationError(ValueError):
-    """A metric cannot be computed on this run (e.g. a zero reference)."""
-
-
-@dataclass(frozen=True)
-class RunContext:
-    """What some metrics need beyond the signals."""
-
-    reference_frequency_Hz: float | None = None  # the sinusoidal torque reference's
-    reject_Hz: tuple[float, ...] = ()  # disturbance frequencies kept out of phasor fits
-    baseline_surplus_peak_Nm: float | None = None  # uncompensated loading motor, same window
-    voltage_limit_V: float = math.inf  # the drive's, for saturation time
-    continuous_current_A: float = math.inf  # the drive's continuous rating (I^2 t foldback)
-    resistance_ohm: float = 0.0  # the loading motor's winding, for its copper loss
-    open_loop_frequency_Hz: float | None = None  # of a sinusoidal open-loop amplifier input
-    analytic_torque_per_volt: complex | None = None  # the rig's T_L/u there, by analysis
-    sensor_response: complex = 1.0  # the torque read-out's gain there (measured over true)
-    reading: str = MEASURED  # judge what the rig measures, or the plant's true values
-
-    def column(self, quantity: str) -> str:
-        """The signal column holding ``quantity`` (torque or angle) as this criterion reads it."""
-        return READINGS[self.reading][quantity]
-
-
-@dataclass(frozen=True)
-class MetricValue:
-    """A metric's value, where it has one the time of the worst sample, and a note that
-    explains a value that is not a number (an infinite settling time)."""
-
-    value: float
-    time_s: float | None = None
-    note: str = ""
-
-
-Compute = Callable[[pd.DataFrame, RunContext], MetricValue]
-
-
-@dataclass(frozen=True)
-class Metric:
-    """A named metric: unit, sense of its limit, meaning, computation."""
-
-    name: str
-    unit: str
-    sense: Literal["max", "min"]
-    description: str
-    compute: Compute = field(repr=False)
-
-
-def _torque(w: pd.DataFrame, ctx: RunContext) -> TrackingError:
-    return tracking_error(w, ctx.column("torque"), "torque_ref_Nm")  # the window is already cut
-
-
-def _percent_of_peak(value: float, tracking: TrackingError) -> float:
-    if tracking.peak_reference == 0.0:
-        raise EvaluationError("the torque reference is zero in the window: no % of peak")
-    return 100.0 * value / tracking.peak_reference
-
-
-def _position(w: pd.DataFrame, ctx: RunContext) -> TrackingError:
-    return tracking_error(w, ctx.column("angle"), "theta_cmd_rad")
-
-
-def _rms(x: np.ndarray) -> float:
-    return float(np.sqrt(np.mean(np.square(x))))
-
-
-def _torque_response(w: pd.DataFrame, ctx: RunContext) -> complex:
-    if ctx.reference_frequency_Hz is None:
-        raise EvaluationError("double-ten metrics need a sinusoidal torque_reference")
-    t = w.time_s.to_numpy()
-    f, reject = ctx.reference_frequency_Hz, ctx.reject_Hz
-    return phasor(t, w[ctx.column("torque")].to_numpy(), f, reject) / phasor(
-        t, w.torque_ref_Nm.to_numpy(), f, reject
-    )
-
-
-def _rig_response_ratio(w: pd.DataFrame, ctx: RunContext) -> complex:
-    """T_L/u (u as it reaches the drive) over the analytic value, at the open-loop input's
-    frequency; a measured torque is compared with the analytic value through the read-out."""
-    if ctx.open_loop_frequency_Hz is None or ctx.analytic_torque_per_volt is None:
-        raise EvaluationError(
-            "rig metrics need an open_loop sine controller with the actuator locked"
-        )
-    t, f = w.time_s.to_numpy(), ctx.open_loop_frequency_Hz
-    torque = w[ctx.column("torque")].to_numpy()
-    measured = phasor(t, torque, f) / phasor(t, w.u_applied_V.to_numpy(), f)
-    expected = ctx.analytic_torque_per_volt
-    if ctx.reading == MEASURED:
-        expected *= ctx.sensor_response
-    return measured / expected
-
-
-def _step(w: pd.DataFrame, ctx: RunContext) -> tuple[np.ndarray, float, float]:
-    angle = w[ctx.column("angle")].to_numpy()
-    start, final = float(angle[0]), float(w.theta_cmd_rad.iloc[-1])
-    if final == start:
-        raise EvaluationError("no step in the window: the command ends where the angle starts")
-    return angle, start, final
-
-
-def _overshoot(w: pd.DataFrame, ctx: RunContext) -> MetricValue:
-    angle, start, final = _step(w, ctx)
-    direction = math.copysign(1.0, final - start)
-    beyond = (angle - final) * direction
-    i = int(np.argmax(beyond))
-    return MetricValue(max(0.0, 100.0 * beyond[i] / abs(final - start)), float(w.time_s.iloc[i]))
-
-
-def _settling(w: pd.DataFrame, ctx: RunContext) -> MetricValue:
-    angle, start, final = _step(w, ctx)
-    outside = np.flatnonzero(np.abs(angle - final) > 0.02 * abs(final - start))
-    t = w.time_s.to_numpy()
-    if outside.size == 0:
-        return MetricValue(0.0, float(t[0]))
-    last = outside[-1]
-    if last == len(t) - 1:
-        return MetricValue(math.inf, float(t[-1]), "never settled within the window")
-    return MetricValue(float(t[last + 1] - t[0]), float(t[last + 1]))
-
-
-def _torque_rms_pct(w: pd.DataFrame, ctx: RunContext) -> MetricValue:
-    tracking = _torque(w, ctx)
-    return MetricValue(_percent_of_peak(tracking.rms, tracking))
-
-
-def _position_max_deg(w: pd.DataFrame, ctx: RunContext) -> MetricValue:
-    tracking = _position(w, ctx)
-    return MetricValue(math.degrees(tracking.max), tracking.time_of_max_s)
-
-
-def _torque_max_pct(w: pd.DataFrame, ctx: RunContext) -> MetricValue:
-    tracking = _torque(w, ctx)
-    return MetricValue(_percent_of_peak(tracking.max, tracking), tracking.time_of_max_s)
-
-
-def _surplus_peak(w: pd.DataFrame, ctx: RunContext) -> MetricValue:
-    tracking = _torque(w, ctx)
-    return MetricValue(tracking.max, tracking.time_of_max_s)
-
-
-def _suppression(w: pd.DataFrame, ctx: RunContext) -> MetricValue:
-    if not ctx.baseline_surplus_peak_Nm:
-        raise EvaluationError("no uncompensated baseline for the suppression ratio")
-    tracking = _torque(w, ctx)
-    suppression = 100.0 * (1.0 - tracking.max / ctx.baseline_surplus_peak_Nm)
-    return MetricValue(suppression, tracking.time_of_max_s)
-
-
-def _saturation(w: pd.DataFrame, ctx: RunContext) -> MetricValue:
-    saturated = w.v_q_V.abs().to_numpy() >= ctx.voltage_limit_V * (1.0 - 1e-9)
-    return MetricValue(100.0 * float(np.mean(saturated)))
-
-
-def _share_of_time(w: pd.DataFrame, flag: str) -> MetricValue:
-    return MetricValue(100.0 * float(np.mean(w[flag].to_numpy() > 0.5)))
-
-
-def _voltage_limit_time(w: pd.DataFrame, ctx: RunContext) -> MetricValue:
-    return _share_of_time(w, "voltage_limited")
-
-
-def _current_limit_time(w: pd.DataFrame, ctx: RunContext) -> MetricValue:
-    return _share_of_time(w, "current_limited")
-
-
-def _copper_loss(w: pd.DataFrame, ctx: RunContext) -> MetricValue:
-    i_q, i_d = w.i_q_A.to_numpy(), w.i_d_A.to_numpy()
-    return MetricValue(ctx.resistance_ohm * float(np.mean(i_q * i_q + i_d * i_d)))
-
-
-def _thermal_use(w: pd.DataFrame, ctx: RunContext) -> MetricValue:
-    rms = w.i2t_rms_A.to_numpy()
-    worst = int(np.argmax(rms))
-    value = 100.0 * (rms[worst] / ctx.continuous_current_A) ** 2
-    return MetricValue(value, float(w.time_s.iloc[worst]))
-
-
-METRICS: dict[str, Metric] = {
-    m.name: m
-    for m in [
-        Metric(
-            "torque_rms_Nm",
-            "Nm",
-            "max",
-            "RMS of T_L - T_r",
-            lambda w, c: MetricValue(_torque(w, c).rms),
-        ),
-        Metric(
-            "torque_max_Nm",
-            "Nm",
-            "max",
-            "largest |T_L - T_r|",
-            _surplus_peak,
-        ),
-        Metric(
-            "torque_rms_pct",
-            "%",
-            "max",
-            "RMS of T_L - T_r in % of the peak |T_r|",
-            _torque_rms_pct,
-        ),
-        Metric(
-            "torque_max_pct",
-            "%",
-            "max",
-            "largest |T_L - T_r| in % of the peak |T_r|",
-            _torque_max_pct,
-        ),
-        Metric(
-            "position_rms_deg",
-            "deg",
-            "max",
-            "RMS of theta_a - theta_cmd",
-            lambda w, c: MetricValue(math.degrees(_position(w, c).rms)),
-        ),
-        Metric(
-            "position_max_deg",
-            "deg",
-            "max",
-            "largest |theta_a - theta_cmd|",
-            _position_max_deg,
-        ),
-        Metric(
-            "double_ten_gain_error_pct",
-            "%",
-            "max",
-            "| |T_L/T_r| - 1 | at the torque reference's frequency",
-            lambda w, c: MetricValue(100.0 * abs(abs(_torque_response(w, c)) - 1.0)),
-        ),
-        Metric(
-            "double_ten_phase_lag_deg",
-            "deg",
-            "max",
-            "phase lag of T_L behind T_r at the reference's frequency",
-            lambda w, c: MetricValue(-math.degrees(np.angle(_torque_response(w, c)))),
-        ),
-        Metric(
-            "rig_gain_error_pct",
-            "%",
-            "max",
-            "|T_L/u| against the analytic locked-rig transfer function, in %",
-            lambda w, c: MetricValue(100.0 * abs(abs(_rig_response_ratio(w, c)) - 1.0)),
-        ),
-        Metric(
-            "rig_phase_error_deg",
-            "deg",
-            "max",
-            "phase of T_L/u against the analytic locked-rig transfer function",
-            lambda w, c: MetricValue(abs(math.degrees(np.angle(_rig_response_ratio(w, c))))),
-        ),
-        Metric(
-            "surplus_peak_Nm", "Nm", "max", "largest |T_L - T_r| (surplus torque)", _surplus_peak
-        ),
-        Metric(
-            "surplus_suppression_pct",
-            "%",
-            "min",
-            "1 - surplus peak / the uncompensated loading motor's, in %",
-            _suppression,
-        ),
-        Metric(
-            "step_overshoot_pct", "%", "max", "actuator overshoot of a step command", _overshoot
-        ),
-        Metric("settling_time_s", "s", "max", "time to stay within 2 % of the step", _settling),
-        Metric(
-            "control_effort_rms_V",
-            "V",
-            "max",
-            "RMS of the controller output u",
-            lambda w, c: MetricValue(_rms(w.u_V.to_numpy())),
-        ),
-        Metric(
-            "saturation_time_pct",
-            "%",
-            "max",
-            "share of the window with the drive's voltage at its limit",
-            _saturation,
-        ),
-        Metric(
-            "voltage_limit_time_pct",
-            "%",
-            "max",
-            "share of the window in which the amplifier's voltage limit clips its command",
-            _voltage_limit_time,
-        ),
-        Metric(
-            "current_limit_time_pct",
-            "%",
-            "max",
-            "share of the window in which the drive's current limit clips its command",
-            _current_limit_time,
-        ),
-        Metric(
-            "current_rms_A",
-            "A",
-            "max",
-            "RMS of the loading motor's q-axis current",
-            lambda w, c: MetricValue(_rms(w.i_q_A.to_numpy())),
-        ),
-        Metric(
-            "copper_loss_W",
-            "W",
-            "max",
-            "mean copper loss R (i_q^2 + i_d^2) of the loading motor",
-            _copper_loss,
-        ),
-        Metric(
-            "thermal_use_pct",
-            "%",
-            "max",
-            "peak of the drive's I^2 t state in % of its continuous rating squared "
-            "(100: the limit folds back to the continuous current)",
-            _thermal_use,
-        ),
-    ]
-}
 
 
 @dataclass(frozen=True)
@@ -380,8 +61,8 @@ class CriterionResult:
 def window(signals: pd.DataFrame, start_s: float, end_s: float | None) -> pd.DataFrame:
     """Rows with start_s <= t (< end_s): a view, as time increases along the table."""
     t = signals.time_s.to_numpy()
-    first = int(np.searchsorted(t, start_s - 1e-12, side="left"))
-    last = t.size if end_s is None else int(np.searchsorted(t, end_s - 1e-12, side="left"))
+    first = int(np.searchsorted(t, start_s - 1e-12))  # the first sample at or after start_s
+    last = t.size if end_s is None else int(np.searchsorted(t, end_s - 1e-12))
     selected = signals.iloc[first:last]
     if len(selected) < 2:
         end = "the end" if end_s is None else f"{end_s:g} s"
@@ -424,9 +105,13 @@ def evaluate(
         return without_value(ERROR, str(exc))
     value = result.value
     if not math.isfinite(value):  # stored as null with the reason: results are strict JSON
-        beyond = (value > 0) == (metric.sense == "max")  # +inf of a max metric, -inf of a min
-        verdict = FAIL if beyond and not math.isnan(value) else ERROR
-        return without_value(verdict, result.note or f"the {metric_name} is {value}", result.time_s)
+        # +inf of a max metric (-inf of a min one) is beyond any limit; nan is no value
+        beyond = value == (math.inf if metric.sense == "max" else -math.inf)
+        verdict = FAIL if beyond else ERROR
+        spelled = {math.inf: "+∞", -math.inf: "-∞"}.get(value, "not a number")
+        return without_value(
+            verdict, result.note or f"the {metric_name} is {spelled}", result.time_s
+        )
     margin, verdict = judge_value(metric_name, limit, value)
     return CriterionResult(
         criterion_id,
@@ -439,6 +124,36 @@ def evaluate(
         result.time_s,
         reading=reading,
     )
+
+
+def frequency_response(
+    criteria: list[dict], signals: pd.DataFrame, context: RunContext
+) -> dict | None:
+    """A run's T_L/T_r at its sinusoidal torque reference's frequency, as gain and phase,
+    over the window and reading of its first double-ten criterion (the whole run, measured,
+    without one); None for a run without a sinusoidal torque reference, or where the ratio
+    cannot be computed."""
+    if context.reference_frequency_Hz is None:
+        return None
+    double_ten = [k for k in criteria if k["metric"].startswith("double_ten")]
+    start_s, end_s, reading = (
+        (double_ten[0]["start_s"], double_ten[0]["end_s"], double_ten[0]["reading"])
+        if double_ten
+        else (0.0, None, MEASURED)
+    )
+    try:
+        ratio = torque_response(window(signals, start_s, end_s), replace(context, reading=reading))
+    except (EvaluationError, ZeroDivisionError):
+        return None
+    if not cmath.isfinite(ratio):
+        return None
+    return {
+        "frequency_Hz": context.reference_frequency_Hz,
+        "gain": abs(ratio),
+        "phase_deg": math.degrees(math.atan2(ratio.imag, ratio.real)),
+        "window_s": [start_s, end_s],
+        "reading": reading,
+    }
 
 
 def judge_value(metric_name: str, limit: float, value: float) -> tuple[float, str]:

@@ -18,7 +18,8 @@ from typing import Any
 import numpy as np
 from scipy.stats import beta
 
-from qualify.evaluate.criteria import ERROR, FAIL, METRICS, PASS, worst_verdict
+from qualify.evaluate.criteria import ERROR, FAIL, PASS, worst_verdict
+from qualify.evaluate.metrics import METRICS
 
 DEFAULT_CONFIDENCE = 0.95  # of the lower yield bound shown when a criterion names none
 OBSERVED, LOWER_BOUND = "observed", "lower_bound"
@@ -40,16 +41,14 @@ def yield_lower_bound(passed: int, runs: int, confidence: float) -> float:
 
 def criterion_statistics(criterion: dict[str, Any], runs: list[dict[str, Any]]) -> dict[str, Any]:
     """Yield (observed and its lower confidence bound), worst value, spread and verdict of
-    one criterion over the runs."""
+    one criterion over the runs it judges (those whose records hold it)."""
     cid = criterion["id"]
-    results = [c for r in runs for c in r.get("criteria", []) if c["id"] == cid]
-    values = np.array([c["value"] for c in results if c["value"] is not None], dtype=float)
+    runs = [r for r in runs if any(c["id"] == cid for c in r["criteria"])]
+    results = [c for r in runs for c in r["criteria"] if c["id"] == cid]
+    values = np.array([c["value"] for c in results if c["value"] is not None])
     passed = sum(c["verdict"] == PASS for c in results)
     errored = [
-        r["id"]
-        for r in runs
-        for c in r.get("criteria", [])
-        if c["id"] == cid and c["verdict"] == ERROR
+        r["id"] for r in runs for c in r["criteria"] if c["id"] == cid and c["verdict"] == ERROR
     ]
     sense = METRICS[criterion["metric"]].sense
     minimum = criterion.get("min_yield_pct")
@@ -82,10 +81,7 @@ def criterion_statistics(criterion: dict[str, Any], runs: list[dict[str, Any]]) 
             p95=float(np.percentile(values, 95)),
         )
         stats["worst_run"] = next(
-            r["id"]
-            for r in runs
-            for c in r.get("criteria", [])
-            if c["id"] == cid and c["value"] == worst
+            r["id"] for r in runs for c in r["criteria"] if c["id"] == cid and c["value"] == worst
         )
     if errored:
         stats["verdict"] = ERROR

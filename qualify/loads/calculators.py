@@ -42,6 +42,10 @@ if TYPE_CHECKING:  # scipy is imported when a table is read: validating a campai
     from scipy.interpolate import RectBivariateSpline
 
 AngleSource = Literal["commanded", "measured"]
+ANGLE_SOURCE = (
+    "The angle the load follows: commanded (the profile's) or measured (the actuator-side "
+    "encoder's, in the control loop; not with a hinge-moment table)."
+)
 
 
 class LoadError(QualifyError):
@@ -63,12 +67,23 @@ def mach_number(conditions: FlightConditions) -> np.ndarray:
     return conditions.airspeed_m_s / speed_of_sound(conditions.altitude_m)
 
 
+def airspeed(conditions: FlightConditions) -> np.ndarray:
+    """True air speed [m/s], given or from Mach and the ISA speed of sound."""
+    if conditions.airspeed_m_s is not None:
+        return conditions.airspeed_m_s
+    return conditions.mach * speed_of_sound(conditions.altitude_m)
+
+
 class ProportionalLoad(StrictModel):
     """T_r = -C theta: a spring load opposing the deflection (C in Nm/deg, >= 0)."""
 
-    type: Literal["proportional"] = "proportional"
-    gradient_Nm_per_deg: NonNegative = 10.0
-    angle_source: AngleSource = "commanded"
+    type: Literal["proportional"] = Field(
+        "proportional", description="`proportional`: selects this load kind."
+    )
+    gradient_Nm_per_deg: NonNegative = Field(
+        10.0, description="Spring gradient C of T_r = -C theta [Nm/deg]; 0 no load."
+    )
+    angle_source: AngleSource = Field("commanded", description=ANGLE_SOURCE)
 
     def linear_terms(self, conditions: FlightConditions) -> tuple[np.ndarray, np.ndarray]:
         """A(t) [Nm] and G(t) [Nm/rad] of T_r = A + G theta."""
@@ -79,8 +94,8 @@ class ProportionalLoad(StrictModel):
 class FinGeometry(StrictModel):
     """Planform area, mean chord and hinge-line position of the fin."""
 
-    area_m2: Positive = 0.025
-    chord_m: Positive = 0.18
+    area_m2: Positive = Field(0.025, description="Planform area S [m^2].")
+    chord_m: Positive = Field(0.18, description="Mean chord c [m].")
     hinge_position_frac: Annotated[float, Field(ge=0.0, le=1.0)] = Field(
         0.35, description="Hinge line from the leading edge, fraction of chord (table mode)."
     )
@@ -89,10 +104,14 @@ class FinGeometry(StrictModel):
 class LinearHingeCoefficients(StrictModel):
     """C_h = C_h0 + C_h,alpha alpha + C_h,delta delta, taken about the hinge line."""
 
-    type: Literal["linear"] = "linear"
-    C_h0: Finite = 0.0
-    C_h_alpha_per_deg: Finite = -0.004
-    C_h_delta_per_deg: Finite = -0.008
+    type: Literal["linear"] = Field("linear", description="`linear`: selects these coefficients.")
+    C_h0: Finite = Field(0.0, description="C_h at zero alpha and delta [1].")
+    C_h_alpha_per_deg: Finite = Field(
+        -0.004, description="Slope of C_h in the angle of attack alpha [1/deg]."
+    )
+    C_h_delta_per_deg: Finite = Field(
+        -0.008, description="Slope of C_h in the fin deflection delta [1/deg]."
+    )
 
 
 class HingeTable(StrictModel):
@@ -103,8 +122,11 @@ class HingeTable(StrictModel):
     along an axis with fewer than 4 points); held constant outside the grid.
     """
 
-    type: Literal["table"] = "table"
-    file: Path
+    type: Literal["table"] = Field("table", description="`table`: selects a table file.")
+    file: Path = Field(
+        description="CSV file with the four columns above; a relative path is relative to the "
+        "campaign file."
+    )
     _splines: tuple[RectBivariateSpline, RectBivariateSpline, np.ndarray, np.ndarray] | None = (
         PrivateAttr(None)
     )
@@ -156,31 +178,36 @@ def _read_table(
 class HingeMomentLoad(StrictModel):
     """The fin's aerodynamic hinge moment M_h = q S c C_h (see the module docstring)."""
 
-    type: Literal["hinge_moment"] = "hinge_moment"
-    fin: FinGeometry = Field(default_factory=FinGeometry)
-    coefficients: LinearHingeCoefficients | HingeTable = Field(
-        default_factory=LinearHingeCoefficients, discriminator="type"
+    type: Literal["hinge_moment"] = Field(
+        "hinge_moment", description="`hinge_moment`: selects this load kind."
     )
-    angle_source: AngleSource = "commanded"
+    fin: FinGeometry = Field(default_factory=FinGeometry, description="The fin's geometry.")
+    coefficients: LinearHingeCoefficients | HingeTable = Field(
+        default_factory=LinearHingeCoefficients,
+        discriminator="type",
+        description="The hinge-moment coefficient C_h: `linear` in alpha and delta (the "
+        "default) or from a `table` of C_N and x_cp.",
+    )
+    angle_source: AngleSource = Field("commanded", description=ANGLE_SOURCE)
 
-    def linear_terms(self, conditions: FlightConditions) -> tuple[np.ndarray, np.ndarray]:
-        """A(t) [Nm] and G(t) [Nm/rad] of T_r = A + G delta (linear coefficients only)."""
+    def _linear_coefficient(self, alpha_rad: np.ndarray) -> tuple[np.ndarray, float]:
+        """C_h0 + C_h,alpha alpha [1] and C_h,delta [1/rad] of the linear coefficients."""
         c = self.coefficients
         if not isinstance(c, LinearHingeCoefficients):
             raise LoadError("hinge-moment table loads are not linear in the fin angle")
-        qSc = dynamic_pressure(conditions) * self.fin.area_m2 * self.fin.chord_m
-        A = qSc * (c.C_h0 + c.C_h_alpha_per_deg / RAD_PER_DEG * conditions.alpha_rad)
-        return A, qSc * c.C_h_delta_per_deg / RAD_PER_DEG
+        return c.C_h0 + c.C_h_alpha_per_deg / RAD_PER_DEG * alpha_rad, c.C_h_delta_per_deg
 
-    def moment(
+    def linear_terms(self, conditions: FlightConditions) -> tuple[np.ndarray, np.ndarray]:
+        """A(t) [Nm] and G(t) [Nm/rad] of T_r = A + G delta (linear coefficients only)."""
+        base, per_deg = self._linear_coefficient(conditions.alpha_rad)
+        qSc = dynamic_pressure(conditions) * self.fin.area_m2 * self.fin.chord_m
+        return qSc * base, qSc * per_deg / RAD_PER_DEG
+
+    def _table_coefficient(
         self, conditions: FlightConditions, delta: np.ndarray
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """M_h [Nm] and its first two partial derivatives in delta, at each time."""
-        c = self.coefficients
-        if isinstance(c, LinearHingeCoefficients):
-            A, G = self.linear_terms(conditions)
-            return A + G * delta, G, np.zeros_like(G)
-        cn, xcp, machs, angles = c.splines()
+    ) -> tuple[np.ndarray, np.ndarray, tuple[np.ndarray, ...]]:
+        """C_N, the arm x_hinge - x_cp, and the delta-partials (dC_N, d2C_N, dx_cp, d2x_cp)."""
+        cn, xcp, machs, angles = self.coefficients.splines()
         mach = np.clip(mach_number(conditions), machs[0], machs[-1])
         local = conditions.alpha_rad + delta
         inside = (local >= angles[0]) & (local <= angles[-1])
@@ -191,6 +218,24 @@ class HingeMomentLoad(StrictModel):
         ddN = cn(mach, local, dy=2, grid=False) * inside
         dx = xcp(mach, local, dy=1, grid=False) * inside
         ddx = xcp(mach, local, dy=2, grid=False) * inside
+        return N, arm, (dN, ddN, dx, ddx)
+
+    def hinge_coefficient(self, conditions: FlightConditions, delta: np.ndarray) -> np.ndarray:
+        """C_h at each time, the coefficient of M_h = q S c C_h (for the outputs)."""
+        if isinstance(self.coefficients, LinearHingeCoefficients):
+            base, per_deg = self._linear_coefficient(conditions.alpha_rad)
+            return base + per_deg / RAD_PER_DEG * delta
+        N, arm, _ = self._table_coefficient(conditions, delta)
+        return N * arm
+
+    def moment(
+        self, conditions: FlightConditions, delta: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """M_h [Nm] and its first two partial derivatives in delta, at each time."""
+        if isinstance(self.coefficients, LinearHingeCoefficients):
+            A, G = self.linear_terms(conditions)
+            return A + G * delta, G, np.zeros_like(G)
+        N, arm, (dN, ddN, dx, ddx) = self._table_coefficient(conditions, delta)
         qSc = dynamic_pressure(conditions) * self.fin.area_m2 * self.fin.chord_m
         return (
             qSc * N * arm,

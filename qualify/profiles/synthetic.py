@@ -13,27 +13,43 @@ from collections.abc import Callable
 from typing import Annotated, Literal
 
 import numpy as np
-from pydantic import Field, model_validator
+from pydantic import ConfigDict, Field, model_validator
 
-from qualify.fields import Finite, NonNegative, Positive, StrictModel
+from qualify.fields import (
+    NUMBER_IN_JSON,
+    Finite,
+    NonNegative,
+    Positive,
+    StrictModel,
+    only_one_in_json,
+)
 from qualify.jit import jit
 from qualify.profiles.base import Command, FlightConditions
 from qualify.units import RAD_PER_DEG
 
 DEFAULT_MACH = 0.8
+DEFAULT_ALTITUDE_M = 3000.0
+DEFAULT_ALPHA_DEG = 0.0
+
+
+ONE_SPEED = only_one_in_json("mach", "airspeed_m_s", NUMBER_IN_JSON)
 
 
 class ConstantFlight(StrictModel):
     """Constant flight conditions: Mach number or air speed, altitude, angle of attack."""
+
+    model_config = ConfigDict(json_schema_extra=ONE_SPEED)  # as `_one_speed` checks
 
     mach: Positive | None = Field(
         None, description=f"Mach number (default {DEFAULT_MACH} unless airspeed_m_s is given)."
     )
     airspeed_m_s: Positive | None = Field(None, description="True air speed [m/s].")
     altitude_m: Annotated[float, Field(ge=-500.0, le=32_000.0)] = Field(
-        3000.0, description="Geopotential altitude [m], ISA 1976 valid to 32 km."
+        DEFAULT_ALTITUDE_M, description="Geopotential altitude [m], ISA 1976 valid to 32 km."
     )
-    alpha_deg: Finite = Field(0.0, description="Angle of attack of the vehicle [deg].")
+    alpha_deg: Finite = Field(
+        DEFAULT_ALPHA_DEG, description="Angle of attack of the vehicle [deg]."
+    )
 
     @model_validator(mode="before")
     @classmethod
@@ -61,7 +77,11 @@ class ConstantFlight(StrictModel):
 
 class _Synthetic(StrictModel):
     duration_s: Positive = Field(10.0, description="Profile length [s].")
-    flight: ConstantFlight = Field(default_factory=ConstantFlight)
+    flight: ConstantFlight = Field(
+        default_factory=ConstantFlight,
+        description="Constant flight conditions (Mach or air speed, altitude, angle of attack) "
+        "a hinge-moment load reads.",
+    )
 
     def conditions(self, t: np.ndarray) -> FlightConditions:
         """Flight conditions at times t."""
@@ -71,9 +91,9 @@ class _Synthetic(StrictModel):
 class SineComponent(StrictModel):
     """One sinusoid: amplitude [deg], frequency [Hz], phase at t = 0 [deg]."""
 
-    amplitude_deg: Finite
-    frequency_Hz: Positive
-    phase_deg: Finite = 0.0
+    amplitude_deg: Finite = Field(description="Amplitude [deg].")
+    frequency_Hz: Positive = Field(description="Frequency [Hz].")
+    phase_deg: Finite = Field(0.0, description="Phase at t = 0 [deg].")
 
 
 def _sines(t: np.ndarray, components: list[SineComponent], offset_rad: float) -> Command:
@@ -94,11 +114,11 @@ def _sines(t: np.ndarray, components: list[SineComponent], offset_rad: float) ->
 class SineProfile(_Synthetic):
     """theta = offset + amplitude sin(2 pi f t + phase)."""
 
-    type: Literal["sine"] = "sine"
-    amplitude_deg: Finite = 5.0
-    frequency_Hz: Positive = 2.0
-    phase_deg: Finite = 0.0
-    offset_deg: Finite = 0.0
+    type: Literal["sine"] = Field("sine", description="`sine`: selects this profile kind.")
+    amplitude_deg: Finite = Field(5.0, description="Amplitude of the command [deg].")
+    frequency_Hz: Positive = Field(2.0, description="Frequency [Hz].")
+    phase_deg: Finite = Field(0.0, description="Phase at t = 0 [deg].")
+    offset_deg: Finite = Field(0.0, description="Constant added to the command [deg].")
 
     def command(self, t: np.ndarray) -> Command:
         """Angle, rate, acceleration (SI)."""
@@ -113,9 +133,13 @@ class SineProfile(_Synthetic):
 class MultiSineProfile(_Synthetic):
     """A sum of sinusoids plus an offset."""
 
-    type: Literal["multisine"] = "multisine"
-    components: list[SineComponent] = Field(min_length=1)
-    offset_deg: Finite = 0.0
+    type: Literal["multisine"] = Field(
+        "multisine", description="`multisine`: selects this profile kind."
+    )
+    components: list[SineComponent] = Field(
+        min_length=1, description="The sinusoids summed (at least one)."
+    )
+    offset_deg: Finite = Field(0.0, description="Constant added to the command [deg].")
 
     def command(self, t: np.ndarray) -> Command:
         """Angle, rate, acceleration (SI)."""
@@ -125,11 +149,15 @@ class MultiSineProfile(_Synthetic):
 class ChirpProfile(_Synthetic):
     """A swept sine from start to end frequency over the duration, linear or logarithmic."""
 
-    type: Literal["chirp"] = "chirp"
-    amplitude_deg: Finite = 2.0
-    start_frequency_Hz: Positive = 0.5
-    end_frequency_Hz: Positive = 20.0
-    sweep: Literal["linear", "log"] = "linear"
+    type: Literal["chirp"] = Field("chirp", description="`chirp`: selects this profile kind.")
+    amplitude_deg: Finite = Field(2.0, description="Amplitude of the command [deg].")
+    start_frequency_Hz: Positive = Field(0.5, description="Frequency at t = 0 [Hz].")
+    end_frequency_Hz: Positive = Field(20.0, description="Frequency at t = duration_s [Hz].")
+    sweep: Literal["linear", "log"] = Field(
+        "linear",
+        description="linear: frequency rising linearly in time; log: exponentially (equal "
+        "time per octave).",
+    )
 
     def command(self, t: np.ndarray) -> Command:
         """Angle, rate, acceleration (SI); phase phi(t) with phi' = 2 pi f(t)."""
@@ -153,10 +181,10 @@ class ChirpProfile(_Synthetic):
 class StepProfile(_Synthetic):
     """A step from initial to initial + amplitude at step_time_s."""
 
-    type: Literal["step"] = "step"
-    amplitude_deg: Finite = 2.0
-    step_time_s: NonNegative = 0.1
-    initial_deg: Finite = 0.0
+    type: Literal["step"] = Field("step", description="`step`: selects this profile kind.")
+    amplitude_deg: Finite = Field(2.0, description="Size of the step [deg].")
+    step_time_s: NonNegative = Field(0.1, description="Time of the step [s].")
+    initial_deg: Finite = Field(0.0, description="Command before the step [deg].")
 
     def command(self, t: np.ndarray) -> Command:
         """Angle (SI); rate and acceleration are zero (the jump is not differentiated)."""
@@ -167,9 +195,11 @@ class StepProfile(_Synthetic):
 class StepSequenceProfile(_Synthetic):
     """Levels held for dwell_s each, in order, the last held to the end."""
 
-    type: Literal["steps"] = "steps"
-    levels_deg: list[Finite] = Field(min_length=1)
-    dwell_s: Positive = 1.0
+    type: Literal["steps"] = Field("steps", description="`steps`: selects this profile kind.")
+    levels_deg: list[Finite] = Field(
+        min_length=1, description="Command levels in order [deg] (at least one)."
+    )
+    dwell_s: Positive = Field(1.0, description="Time each level is held [s].")
 
     def command(self, t: np.ndarray) -> Command:
         """Angle (SI); rate and acceleration zero."""
@@ -181,11 +211,13 @@ class StepSequenceProfile(_Synthetic):
 class TrapezoidProfile(_Synthetic):
     """Ramp up at start_s over ramp_s, hold for hold_s, ramp back over ramp_s, then zero."""
 
-    type: Literal["trapezoid"] = "trapezoid"
-    amplitude_deg: Finite = 5.0
-    start_s: NonNegative = 0.5
-    ramp_s: Positive = 0.5
-    hold_s: NonNegative = 2.0
+    type: Literal["trapezoid"] = Field(
+        "trapezoid", description="`trapezoid`: selects this profile kind."
+    )
+    amplitude_deg: Finite = Field(5.0, description="Command on the plateau [deg].")
+    start_s: NonNegative = Field(0.5, description="Start of the first ramp [s].")
+    ramp_s: Positive = Field(0.5, description="Duration of each ramp [s].")
+    hold_s: NonNegative = Field(2.0, description="Duration of the plateau [s].")
 
     def command(self, t: np.ndarray) -> Command:
         """Angle and rate (SI); acceleration zero (corners not differentiated)."""
@@ -205,8 +237,8 @@ class TrapezoidProfile(_Synthetic):
 class Waypoint(StrictModel):
     """The command reaches angle_deg at time_s."""
 
-    time_s: NonNegative
-    angle_deg: Finite
+    time_s: NonNegative = Field(description="Time of the waypoint [s].")
+    angle_deg: Finite = Field(description="Command angle reached [deg], before `scale`.")
 
 
 DEFAULT_MANOEUVRE = (
@@ -234,10 +266,14 @@ class ManoeuvreProfile(_Synthetic):
     default is 10 s of deflections up to 8 deg with four reversals.
     """
 
-    type: Literal["manoeuvre"] = "manoeuvre"
+    type: Literal["manoeuvre"] = Field(
+        "manoeuvre", description="`manoeuvre`: selects this profile kind."
+    )
     waypoints: list[Waypoint] = Field(
         default_factory=lambda: [Waypoint(time_s=t, angle_deg=a) for t, a in DEFAULT_MANOEUVRE],
         min_length=2,
+        description="At least two, times strictly increasing; default: 10 s of deflections up "
+        "to 8 deg with four reversals.",
     )
     scale: Finite = Field(1.0, description="Multiplies every waypoint angle.")
 

@@ -13,7 +13,6 @@ built from them by :func:`~qualify.rig.plant.plant_constants`.
 
 from __future__ import annotations
 
-import difflib
 import math
 from typing import Annotated, Any, Literal
 
@@ -32,6 +31,7 @@ from qualify.fields import NonNegative, Positive, StrictModel
 from qualify.rig.friction import FRICTION_MODELS, FrictionSpec
 from qualify.rig.friction import CoulombViscousFriction as CoulombViscousFriction  # re-exported
 from qualify.rig.friction import LuGreFriction as LuGreFriction  # re-exported
+from qualify.validation import error_lines, set_parameter
 
 
 class CurrentLoop(StrictModel):
@@ -312,34 +312,14 @@ class Rig(StrictModel):
         return cls().with_overrides(IDEAL_SENSING)
 
     def with_overrides(self, overrides: dict[str, Any]) -> Rig:
-        """A copy with dotted-path overrides applied, e.g. ``{"friction.enabled": False}``."""
+        """A copy with dotted-path overrides applied, e.g. ``{"friction.enabled": False}``
+        (the rules of :func:`~qualify.validation.set_parameter`)."""
         data = self.model_dump()
         for path, value in overrides.items():
-            node = data
-            *parents, leaf = path.split(".")
-            for key in parents:
-                if not isinstance(node.get(key), dict):
-                    groups = [k for k, v in node.items() if isinstance(v, dict)]
-                    raise ParameterError(
-                        f"rig override {path!r}: no parameter group {key!r}{_suggest(key, groups)}"
-                    )
-                node = node[key]
-            if leaf not in node:
-                raise ParameterError(
-                    f"rig override {path!r}: no parameter {leaf!r}{_suggest(leaf, list(node))}"
-                )
-            if isinstance(node[leaf], dict):
-                if not isinstance(value, dict):
-                    raise ParameterError(
-                        f"rig override {path!r}: {leaf!r} is a group of parameters; "
-                        "give a mapping or a path inside it"
-                    )
-                if value.get("model", node[leaf].get("model")) == node[leaf].get("model"):
-                    value = {**node[leaf], **value}  # keys not given keep their values
-                # another model: its own parameters only (those not given take its defaults)
-            elif leaf == "model" and value != node[leaf]:
-                node.clear()  # a new model starts from its own defaults
-            node[leaf] = value
+            try:
+                set_parameter(data, path, value)
+            except ParameterError as exc:
+                raise ParameterError(f"rig override {path!r}: {exc}") from None
         return build_rig(data, source=f"rig override {'/'.join(overrides)}")
 
 
@@ -381,36 +361,20 @@ def idealisations(rig: Rig) -> list[str]:
     return found
 
 
-def _suggest(name: str, candidates: list[str]) -> str:
-    close = difflib.get_close_matches(name, candidates, n=1, cutoff=0.5)
-    return f" (did you mean {close[0]!r}?)" if close else ""
-
-
 def override_problem(exc: ParameterError) -> str:
     """The part of an override error after its ``rig override 'path':`` prefix."""
     text = str(exc)
     return text.split(": ", 1)[1] if text.startswith("rig override") else text
 
 
-def build_rig(data: dict[str, Any], source: str = "rig") -> Rig:
-    """Validate a nested dict of rig parameters, raising :class:`ParameterError` on bad input."""
+def build_rig(data: Any, source: str = "rig", lines: bool = False) -> Rig:
+    """Validate a nested mapping of rig parameters, raising :class:`ParameterError` on bad
+    input, one line per problem: ``source: dotted.path: what is wrong``; ``lines``:
+    ``source:line: ...``, data being the YAML document read from source."""
     try:
         return Rig.model_validate(data)
     except ValidationError as exc:
-        raise ParameterError(format_validation_error(exc, source)) from None
-
-
-def format_validation_error(exc: ValidationError, source: str) -> str:
-    """One line per problem: ``source: dotted.path: message (got value)``."""
-    lines = []
-    for err in exc.errors():
-        path = ".".join(str(part) for part in err["loc"]) or "(top level)"
-        message = err["msg"].removeprefix("Value error, ")
-        given = err.get("input")
-        shown = err["type"] != "missing" and not isinstance(given, dict | list)
-        got = f" (got {given!r})" if shown and "got " not in message else ""
-        lines.append(f"{source}: {path}: {message}{got}")
-    return "\n".join(lines)
+        raise ParameterError("\n".join(error_lines(exc, Rig, data, source, lines=lines))) from None
 
 
 class ActuatorDatasheet(BaseModel):
@@ -430,3 +394,16 @@ class ActuatorDatasheet(BaseModel):
 
 
 ACTUATOR_DATASHEET = ActuatorDatasheet()
+
+
+def servo_period(rig: Rig, control_rate_Hz: float) -> int:
+    """Control periods per period of the actuator's servo; its rate must divide the
+    control rate."""
+    ratio = control_rate_Hz / rig.actuator.servo.sample_rate_Hz
+    every = round(ratio)
+    if every < 1 or not math.isclose(every, ratio, rel_tol=1e-9):
+        raise ParameterError(
+            "actuator.servo.sample_rate_Hz: expected an integer divisor of the control rate "
+            f"{control_rate_Hz:g} Hz, got {rig.actuator.servo.sample_rate_Hz:g}"
+        )
+    return every

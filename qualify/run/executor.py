@@ -1,7 +1,8 @@
 """Run a campaign's runs on local worker processes and write its results.
 
 Layout under ``<out>/<campaign>/``: ``runs/<run-id>/{signals.parquet,
-controller.parquet, result.json, ...}``, then ``results.json`` and ``junit.xml``. Each run is
+controller.parquet, result.json, ...}``, then ``junit.xml`` and every other output registered in
+:mod:`qualify.sinks.outputs`, ``results.json`` last. Each run is
 independent and seeded from the campaign, so results are the same for any
 number of workers. A finished run (its ``result.json``, written last and
 atomically) is kept if the campaign is interrupted, and skipped on
@@ -35,8 +36,8 @@ from qualify.run.lock import folder_lock
 from qualify.run.worker import RESULT_FILE, RUN_FILES, execute_run
 from qualify.sim import Scenario, simulate
 from qualify.sinks.campaign_recording import CampaignRecording
-from qualify.sinks.junit import write_junit
 from qualify.sinks.layout import RECORDING_FILE, layout_file
+from qualify.sinks.outputs import write_outputs
 from qualify.sinks.parquet import SIGNALS_FILE, is_current
 from qualify.sinks.recording import (
     RecordingOptions,
@@ -46,7 +47,7 @@ from qualify.sinks.recording import (
     write_blueprint,
 )
 from qualify.sinks.report import render_campaign_page, render_run_pages
-from qualify.sinks.results import RESULTS_FORMAT, provenance, write_results
+from qualify.sinks.results import RESULTS_FORMAT, provenance
 
 MARKER = ".qualify-campaign"
 
@@ -242,7 +243,8 @@ def run_campaign(
     scheduler: str | None = None,
     client: Any = None,
 ) -> CampaignOutcome:
-    """Execute (or resume) every run, then write results.json, junit.xml and the recording.
+    """Execute (or resume) every run, then write the campaign's outputs (results.json,
+    junit.xml and those registered, :mod:`qualify.sinks.outputs`) and the recording.
 
     ``rerun`` False (or the campaign's ``logging.rerun: false``, or RERUN=off)
     writes no Rerun recordings. ``executor`` "dask" runs the runs as tasks on
@@ -339,8 +341,7 @@ def _execute(
                 document["recording"] = {"file": f"{name}.rrd", **campaign_recording.finish()}
             except RuntimeError as exc:  # the runs, results and report stand without it
                 document["recording_error"] = str(exc)
-        write_junit(folder / "junit.xml", document)
-        write_results(folder / "results.json", document)
+        write_outputs(folder, document)
     render_run_pages(folder, jobs=jobs, missing_only=True)  # the workers rendered theirs
     render_campaign_page(folder)
     return CampaignOutcome(

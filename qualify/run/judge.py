@@ -11,7 +11,8 @@ since the runs were simulated (rig, actuator, profiles and their files'
 contents, loads, controllers, simulation, matrix, dispersions, seed,
 logging), it refuses and names each changed key. Afterwards every artefact
 agrees: results.json (with the judgement appended to its provenance),
-junit.xml, each run's result.json and page, and the campaign page. The
+junit.xml and every other output registered in :mod:`qualify.sinks.outputs`, each
+run's result.json and page, and the campaign page. The
 Rerun recordings are not re-made: they show the limits as simulated, and
 the report says so.
 """
@@ -30,9 +31,10 @@ from qualify.campaign.expand import RunSpec, campaign_inputs, expand
 from qualify.campaign.loader import CampaignError, LoadedCampaign, load_campaign
 from qualify.control import OpenLoop
 from qualify.errors import OutputError
-from qualify.evaluate.criteria import worst_verdict
+from qualify.evaluate.criteria import frequency_response, worst_verdict
 from qualify.io.files import verified_run_file, write_json
-from qualify.processes import worker_pool
+from qualify.plugins import loaded_plugins
+from qualify.processes import map_in_workers
 from qualify.run.executor import campaign_document, configuration_of, warm_up
 from qualify.run.lock import folder_lock
 from qualify.run.worker import (
@@ -44,9 +46,9 @@ from qualify.run.worker import (
     judge,
 )
 from qualify.sim import simulate
-from qualify.sinks.junit import write_junit
+from qualify.sinks.outputs import write_outputs
 from qualify.sinks.report import render_campaign_report
-from qualify.sinks.results import now_utc, read_results, write_results
+from qualify.sinks.results import now_utc, read_results
 
 MAX_LISTED_CHANGES = 200  # verdict changes kept in a judgement's provenance entry
 
@@ -76,14 +78,14 @@ def definition(document: dict[str, Any]) -> dict[str, Any]:
 
 
 def _normal(tree: Any) -> Any:
-    return json.loads(json.dumps(tree, sort_keys=True))
+    return json.loads(json.dumps(tree))
 
 
 def differences(old: Any, new: Any, prefix: str = "") -> list[str]:
     """``key.path: old -> new`` for every leaf that differs between two JSON trees."""
     if isinstance(old, dict) and isinstance(new, dict):
         lines = []
-        for key in sorted(set(old) | set(new), key=str):
+        for key in sorted(set(old) | set(new)):
             path = f"{prefix}.{key}" if prefix else str(key)
             if key not in old:
                 lines.append(f"{path}: added ({_text(new[key])})")
@@ -161,19 +163,9 @@ def rejudge_run(spec: dict[str, Any], run_dir: str, old: dict[str, Any]) -> tupl
         baseline = simulate(rig, OpenLoop(), scenario, options).signals if needs_baseline else None
     criteria = judge(data, signals, baseline, context)
     verdict = worst_verdict([c["verdict"] for c in criteria])
-    return {**old, "criteria": criteria, "verdict": verdict, **judged}, not stored
-
-
-def _rejudge_job(args: tuple[dict[str, Any], str, dict[str, Any]]) -> tuple[dict, bool]:
-    return rejudge_run(*args)
-
-
-def _rejudge_all(work: list[tuple[dict, str, dict]], jobs: int) -> list[tuple[dict, bool]]:
-    if jobs <= 1 or len(work) <= 1:
-        return [rejudge_run(*w) for w in work]
-    warm_up()
-    with worker_pool(jobs) as pool:
-        return list(pool.map(_rejudge_job, work, chunksize=max(1, len(work) // (8 * jobs))))
+    response = frequency_response(data["criteria"], signals, context)
+    record = {**old, "criteria": criteria, "verdict": verdict, "frequency_response": response}
+    return {**record, **judged}, not stored
 
 
 def judge_folder(folder: Path, campaign_file: Path | None = None, jobs: int = 1) -> Judgement:
@@ -212,7 +204,7 @@ def _judge_locked(folder: Path, campaign_file: Path | None, jobs: int) -> Judgem
                 "with qualify run --resume"
             )
     work = [(asdict(s), str(folder / "runs" / s.id), stored[s.id]) for s in specs]
-    outcomes = _rejudge_all(work, jobs)
+    outcomes = map_in_workers(rejudge_run, work, jobs, before_fork=warm_up)
     runs = [record for record, _ in outcomes]
     changed = []
     for record in runs:
@@ -231,15 +223,17 @@ def _judge_locked(folder: Path, campaign_file: Path | None, jobs: int) -> Judgem
         campaign_file=str(loaded.path.resolve()),
         campaign_sha256=loaded.sha256,
         qualify_version=__version__,
+        plugins=loaded_plugins(),
         date_utc=date,
     )
     document = campaign_document(loaded, runs, inputs, provenance)
     document["provenance"]["judgements"] = [
-        *previous["provenance"].get("judgements", []),
+        *previous["provenance"]["judgements"],
         {
             "date_utc": provenance["date_utc"],
             "campaign_sha256": loaded.sha256,
             "qualify_version": __version__,
+            "plugins": loaded_plugins(),
             "verdict_before": previous["verdict"],
             "verdict_after": document["verdict"],
             "verdict_changes": len(changed),
@@ -250,8 +244,7 @@ def _judge_locked(folder: Path, campaign_file: Path | None, jobs: int) -> Judgem
     for key in ("recording", "recording_error"):  # the campaign's recording is not re-made
         if key in previous:
             document[key] = previous[key]
-    write_junit(folder / "junit.xml", document)
-    write_results(folder / "results.json", document)
+    write_outputs(folder, document)
     render_campaign_report(folder, jobs)
     return Judgement(
         changed, document["verdict"], previous["verdict"], sum(again for _, again in outcomes)

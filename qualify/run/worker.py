@@ -10,7 +10,6 @@ checks them against the sizes and hashes in ``result.json`` instead.
 
 from __future__ import annotations
 
-import math
 import time
 import traceback
 from dataclasses import replace
@@ -25,14 +24,16 @@ from qualify.control import OpenLoop
 from qualify.errors import QualifyError
 from qualify.evaluate.criteria import (
     ERROR,
-    READINGS,
-    RunContext,
     evaluate,
+    frequency_response,
     not_evaluated,
     window,
     worst_verdict,
 )
+from qualify.evaluate.metrics import RunContext, surplus_peak_Nm
 from qualify.io.files import file_entry, write_json
+from qualify.loads.flight import flight_series, flight_sources
+from qualify.profiles import RecordedProfile
 from qualify.rig import Rig
 from qualify.rig.analysis import (
     amplifier_response,
@@ -41,14 +42,16 @@ from qualify.rig.analysis import (
     zero_order_hold,
 )
 from qualify.sim import Scenario, SimOptions, simulate
-from qualify.sim.simulate import TorqueReference
+from qualify.sim.simulate import sine_torque_reference
 from qualify.sinks.layout import RECORDING_FILE
 from qualify.sinks.parquet import (
     BASELINE_FILE,
     CONTROLLER_FILE,
+    PROFILE_FILE,
     SIGNALS_FILE,
     file_metadata,
     write_parquet,
+    write_profile_channels,
     write_run_signals,
 )
 from qualify.sinks.recording import RecordingOptions, application_id, write_run_recording
@@ -57,18 +60,14 @@ from qualify.sinks.report import CHART_COLUMNS, render_run_page
 RESULT_FILE = "result.json"
 SPEC_FILE = "spec.json"
 # the files a run's result.json lists (with size and SHA-256), in the order it lists them
-RUN_FILES = (SPEC_FILE, SIGNALS_FILE, CONTROLLER_FILE, BASELINE_FILE, RECORDING_FILE)
-
-
-def _sine_reference(spec: SineTorqueReference) -> TorqueReference:
-    """T_r = offset + A sin(w t) with its analytic derivatives."""
-    w, a = 2 * math.pi * spec.frequency_Hz, spec.amplitude_Nm
-
-    def reference(t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        s, c = np.sin(w * t), np.cos(w * t)
-        return spec.offset_Nm + a * s, a * w * c, -a * w * w * s
-
-    return reference
+RUN_FILES = (
+    SPEC_FILE,
+    SIGNALS_FILE,
+    CONTROLLER_FILE,
+    PROFILE_FILE,
+    BASELINE_FILE,
+    RECORDING_FILE,
+)
 
 
 def build(data: dict[str, Any]) -> tuple[Rig, Any, Scenario, SimOptions, RunContext]:
@@ -85,7 +84,11 @@ def build(data: dict[str, Any]) -> tuple[Rig, Any, Scenario, SimOptions, RunCont
         actuator=data["actuator"],
         profile=profile,
         load=load,
-        torque_ref=_sine_reference(reference) if reference else None,
+        torque_ref=sine_torque_reference(
+            reference.amplitude_Nm, reference.frequency_Hz, reference.offset_Nm
+        )
+        if reference
+        else None,
     )
     options = SimOptions(
         control_rate_Hz=simulation["control_rate_Hz"],
@@ -133,8 +136,7 @@ def judge(
         reading = criterion["reading"]
         if criterion["metric"] == "surplus_suppression_pct" and baseline is not None:
             w = window(baseline, criterion["start_s"], criterion["end_s"])
-            torque = w[READINGS[reading]["torque"]]
-            peak = float((torque - w.torque_ref_Nm).abs().max())
+            peak = surplus_peak_Nm(w, replace(context, reading=reading))
             ctx = replace(context, baseline_surplus_peak_Nm=peak)
         result = evaluate(
             criterion["id"],
@@ -178,14 +180,31 @@ def execute_run(
     start = time.perf_counter()
     timing: dict[str, float] = {}
     signals = None
+    flight: dict[str, np.ndarray] | None = None
+    extra: dict[str, np.ndarray] = {}
     stored_every = 1
     record = record_header(spec)
     try:
         data = spec["data"]
-        write_json(directory / SPEC_FILE, data, durable=False)
-        rig, controller, scenario, options, context = build(data)
+        document = data
+        try:  # spec.json says where each flight condition came from (file column or constant)
+            rig, controller, scenario, options, context = build(data)
+            document = {
+                **data,
+                "flight_conditions": flight_sources(scenario.profile, scenario.load),
+            }
+        finally:
+            write_json(directory / SPEC_FILE, document, durable=False)
         result = simulate(rig, controller, scenario, options)
         signals = result.signals
+        flight = flight_series(
+            scenario.profile,
+            scenario.load,
+            signals.time_s.to_numpy(),
+            signals.theta_a_meas_rad.to_numpy(),
+        )
+        if isinstance(scenario.profile, RecordedProfile):  # columns.extra, resampled
+            extra = scenario.profile.extra(signals.time_s.to_numpy())
         baseline = None
         if any(c["metric"] == "surplus_suppression_pct" for c in data["criteria"]):
             baseline = simulate(rig, OpenLoop(), scenario, options).signals
@@ -199,13 +218,17 @@ def execute_run(
             write_parquet(directory / BASELINE_FILE, baseline[columns], metadata)
         rate = data["simulation"]["control_rate_Hz"]
         stored_every = round(rate / (data["simulation"].get("storage_rate_Hz") or rate))
-        write_run_signals(directory, signals, campaign, spec, stored_every)
+        write_run_signals(directory, signals, campaign, spec, stored_every, flight)
+        if extra:
+            t = signals.time_s.to_numpy()
+            write_profile_channels(directory, t, extra, campaign, spec, stored_every)
         timing["store_s"] = time.perf_counter() - stored
         record.update(
             verdict=worst_verdict([c["verdict"] for c in criteria]),
             criteria=criteria,
             error=None,
             substeps=result.substeps,
+            frequency_response=frequency_response(data["criteria"], signals, context),
         )
     except QualifyError as exc:
         record.update(error_record(spec, str(exc)))
@@ -224,6 +247,8 @@ def execute_run(
                 signals,
                 spec["data"]["simulation"]["control_rate_Hz"],
                 recording,
+                flight,
+                extra,
             )
         except Exception as exc:  # the run's results stand; say why its recording is missing
             record["recording_error"] = f"{type(exc).__name__}: {exc}"
@@ -236,9 +261,9 @@ def execute_run(
     try:  # from the signals in memory: the page is the one `qualify report` renders
         charted = None
         if signals is not None:  # the charted columns at the storage rate (not the whole table)
-            charted = pd.DataFrame(
-                {name: signals[name].to_numpy()[::stored_every] for name in CHART_COLUMNS}
-            )
+            columns = {name: signals[name].to_numpy() for name in CHART_COLUMNS}
+            columns.update(flight or {})
+            charted = pd.DataFrame({name: v[::stored_every] for name, v in columns.items()})
         render_run_page(directory.parent.parent, campaign, record, charted)
     except Exception as exc:  # the run's results stand; `qualify report` can render it again
         record["report_error"] = f"{type(exc).__name__}: {exc}"

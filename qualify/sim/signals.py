@@ -35,6 +35,17 @@ SIGNALS: tuple[tuple[str, str], ...] = (
     ("voltage_limited", "1 while the amplifier's voltage limit clips its command"),
 )
 SIGNAL_NAMES = tuple(name for name, _ in SIGNALS)
+# The flight conditions stored beside the rig's signals (computed from the profile outside the
+# time loop, qualify/loads/flight.py): NaN where a run has none (see docs/outputs.md).
+FLIGHT_SIGNALS: tuple[tuple[str, str], ...] = (
+    ("mach", "flight Mach number"),
+    ("airspeed_m_s", "true air speed"),
+    ("altitude_m", "geopotential altitude"),
+    ("alpha_rad", "angle of attack of the vehicle"),
+    ("dynamic_pressure_Pa", "dynamic pressure q"),
+    ("hinge_moment_coeff", "hinge-moment coefficient C_h of M_h = q S c C_h"),
+)
+FLIGHT_NAMES = tuple(name for name, _ in FLIGHT_SIGNALS)
 (
     S_TIME,
     S_THETA_CMD,

@@ -22,7 +22,7 @@ from qualify.jit import uncached
 from qualify.loads import LoadCalculator, LoadReference, load_reference
 from qualify.profiles import Profile
 from qualify.rig.friction import FrictionBundle, FrictionModel, friction_argument
-from qualify.rig.params import Rig
+from qualify.rig.params import Rig, servo_period
 from qualify.rig.plant import (
     ACTUATOR_COUPLED,
     ACTUATOR_MODES,
@@ -66,6 +66,19 @@ RK4_STABILITY_RADIUS = 2.785
 TorqueReference = Callable[[np.ndarray], tuple[np.ndarray, np.ndarray, np.ndarray]]
 
 
+def sine_torque_reference(
+    amplitude_Nm: float, frequency_Hz: float, offset_Nm: float = 0.0
+) -> TorqueReference:
+    """T_r = offset + A sin(w t) with its analytic derivatives, for ``Scenario.torque_ref``."""
+    w = 2 * math.pi * frequency_Hz
+
+    def reference(t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        s, c = np.sin(w * t), np.cos(w * t)
+        return offset_Nm + amplitude_Nm * s, amplitude_Nm * w * c, -amplitude_Nm * w * w * s
+
+    return reference
+
+
 @dataclass(frozen=True)
 class SimOptions:
     """How to integrate: control rate, RK4 substeps per control period, noise seed."""
@@ -85,7 +98,7 @@ class Scenario:
     actuator). The torque reference comes from ``load`` applied to the
     profile, or directly from ``torque_ref`` (T_r and its first two
     derivatives as functions of time); with neither it is zero.
-    ``duration_s`` defaults to the profile's.
+    ``duration_s`` defaults to the whole control periods of the profile.
     """
 
     duration_s: float | None = None
@@ -193,6 +206,15 @@ def _control_grid(duration_s: float, dt: float) -> int:
     return n_steps
 
 
+def _profile_grid(duration_s: float, dt: float) -> int:
+    """The control periods a profile of this length holds: all of them, a recorded profile's
+    last partial period left out (its jittered time stamps end anywhere)."""
+    n_steps = round(duration_s / dt)
+    if not math.isclose(n_steps * dt, duration_s, rel_tol=1e-9, abs_tol=1e-12):
+        n_steps = math.floor(duration_s / dt)
+    return _control_grid(n_steps * dt, dt) if n_steps >= 1 else _control_grid(duration_s, dt)
+
+
 def _sampled(name: str, values: object, n: int) -> np.ndarray:
     array = np.asarray(values, dtype=float)
     if array.shape != (n,):
@@ -232,17 +254,12 @@ def simulate(
     if duration_s is None:
         if profile is None:
             raise ParameterError("scenario.duration_s: needed when there is no profile")
-        duration_s = profile.duration_s
-    n_steps = _control_grid(duration_s, dt)
+        n_steps = _profile_grid(profile.duration_s, dt)
+    else:
+        n_steps = _control_grid(duration_s, dt)
     t = np.arange(n_steps) * dt
 
-    servo_ratio = options.control_rate_Hz / rig.actuator.servo.sample_rate_Hz
-    servo_every = round(servo_ratio)
-    if servo_every < 1 or not math.isclose(servo_every, servo_ratio, rel_tol=1e-9):
-        raise ParameterError(
-            "actuator.servo.sample_rate_Hz: expected an integer divisor of the control rate "
-            f"{options.control_rate_Hz:g} Hz, got {rig.actuator.servo.sample_rate_Hz:g}"
-        )
+    servo_every = servo_period(rig, options.control_rate_Hz)
 
     p = plant_constants(rig)
     command = profile.command(t) if profile is not None else None

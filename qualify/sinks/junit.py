@@ -29,6 +29,7 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 from typing import Any
 
+from qualify.evaluate.criteria import ERROR, FAIL, PASS
 from qualify.io.files import atomic_write
 
 YIELD_CLASS = "yield"
@@ -48,36 +49,19 @@ def class_part(run_id: str) -> str:
     return re.sub(r"(?<=\d)\.(?=\d)", "p", run_id).replace(".", "_")
 
 
-def run_results(run: dict[str, Any], criteria: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """The run's criterion entries; for an errored run that lists none, one per campaign
-    criterion, with verdict error and the run's error as message."""
-    if run.get("criteria"):
-        return run["criteria"]
-    if run.get("verdict") != "error":
-        return []
-    message = run.get("error") or "run failed"
-    return [
-        {"id": k["id"], "metric": k.get("metric"), "verdict": "error", "message": message}
-        for k in criteria
-    ]
-
-
 def _outcome(c: dict[str, Any]) -> str:
     """One line: a run's result for one criterion."""
-    if c.get("verdict") == "error":
-        return f"error: {c.get('message') or 'run failed'}"
-    unit = c.get("unit") or ""
-    return (
-        f"{c.get('verdict')}: {c.get('metric')} = {_fmt(c.get('value'))} {unit}, "
-        f"limit {_fmt(c.get('limit'))} {unit}, margin {_fmt(c.get('margin'))} {unit}"
-    )
+    if c["verdict"] == ERROR:
+        return f"error: {c['message']}"
+    return f"{c['verdict']}: {_failure_text(c)}"
 
 
 def _failure_text(c: dict[str, Any]) -> str:
-    unit = c.get("unit") or ""
+    """The criterion's value against its limit, with the margin."""
+    unit = c["unit"]
     return (
-        f"{c['metric']} = {_fmt(c.get('value'))} {unit}, limit {_fmt(c.get('limit'))} {unit}, "
-        f"margin {_fmt(c.get('margin'))} {unit}"
+        f"{c['metric']} = {_fmt(c['value'])} {unit}, limit {_fmt(c['limit'])} "
+        f"{unit}, margin {_fmt(c['margin'])} {unit}"
     )
 
 
@@ -92,15 +76,12 @@ def yield_text(stats: dict[str, Any]) -> str:
         confidence = stats.get("yield_confidence")
         text += f", lower bound {bound:.4g} %"
         if confidence is not None:
-            percent = confidence * 100 if confidence <= 1 else confidence
-            text += f" at {percent:g} % confidence"
+            text += f" at {confidence * 100:g} % confidence"
     if stats.get("judged_on"):
         judged = "the lower bound" if stats["judged_on"] == "lower_bound" else stats["judged_on"]
         text += f", judged on {judged}"
     if stats.get("worst") is not None:
-        text += (
-            f"; worst {_fmt(stats['worst'])} {stats.get('unit') or ''} ({stats.get('worst_run')})"
-        )
+        text += f"; worst {_fmt(stats['worst'])} {stats['unit']} ({stats.get('worst_run')})"
     return text
 
 
@@ -111,11 +92,11 @@ def _case(classname: str, name: str, seconds: float) -> ET.Element:
 def write_junit(path: Path, document: dict[str, Any]) -> None:
     """Write ``junit.xml`` from the campaign's results document (``results.json``'s content)."""
     campaign = document["campaign"]["name"]
-    criteria = document.get("criteria", [])
-    statistics = {s["id"]: s for s in document.get("statistics", [])}
+    criteria = document["criteria"]
+    statistics = {s["id"]: s for s in document["statistics"]}
     on_yield = [k for k in criteria if k.get("min_yield_pct") is not None]
     yield_ids = {k["id"] for k in on_yield}
-    runs = document.get("runs", [])
+    runs = document["runs"]
 
     cases: list[ET.Element] = []
     failures = errors = 0
@@ -124,13 +105,13 @@ def write_junit(path: Path, document: dict[str, Any]) -> None:
     yield_lines: dict[str, list[str]] = {k: [] for k in yield_ids}
     yield_errors: dict[str, list[str]] = {k: [] for k in yield_ids}
     for run in runs:
-        results = run_results(run, criteria)
+        results = run["criteria"]  # those judging the run (for one in error: not evaluated)
         wall = float(run.get("wall_s") or 0.0)
         classname = f"{campaign}.{class_part(run['id'])}"
-        if not results:  # no criteria at all
-            if run.get("verdict") == "error":
+        if not results:  # no criterion judges this run
+            if run["verdict"] == ERROR:  # it did not complete
                 case = _case(classname, "run", wall)
-                message = run.get("error") or "run failed"
+                message = run["error"]
                 ET.SubElement(case, "error", message=message, type="error").text = message
                 errors += 1
                 cases.append(case)
@@ -142,25 +123,23 @@ def write_junit(path: Path, document: dict[str, Any]) -> None:
             if c["id"] in yield_ids:
                 yield_time[c["id"]] += share
                 yield_lines[c["id"]].append(f"{run['id']}: {_outcome(c)}")
-                if c.get("verdict") == "error":
-                    yield_errors[c["id"]].append(f"{run['id']}: {c.get('message') or 'error'}")
+                if c["verdict"] == ERROR:
+                    yield_errors[c["id"]].append(f"{run['id']}: {c['message']}")
                 continue
             case = _case(classname, c["id"], share)
-            if c.get("verdict") == "fail":
+            if c["verdict"] == FAIL:
                 failures += 1
                 text = _failure_text(c)
                 ET.SubElement(case, "failure", message=text, type=c["metric"]).text = text
-            elif c.get("verdict") == "error":
+            elif c["verdict"] == ERROR:
                 errors += 1
-                text = c.get("message") or run.get("error") or "error"
-                ET.SubElement(
-                    case, "error", message=text, type=c.get("metric") or "error"
-                ).text = text
+                text = c["message"]
+                ET.SubElement(case, "error", message=text, type=c["metric"]).text = text
             cases.append(case)
 
     for k in on_yield:
         cid = k["id"]
-        stats = statistics.get(cid, {})
+        stats = statistics[cid]
         case = _case(f"{campaign}.{YIELD_CLASS}", cid, yield_time[cid])
         summary = yield_text({"min_yield_pct": k["min_yield_pct"], **stats})
         if yield_errors[cid]:
@@ -169,21 +148,21 @@ def write_junit(path: Path, document: dict[str, Any]) -> None:
             ET.SubElement(case, "error", message=text, type="error").text = "\n".join(
                 [text, *yield_errors[cid]]
             )
-        elif stats.get("verdict") == "fail":
+        elif stats["verdict"] == FAIL:
             failures += 1
             ET.SubElement(case, "failure", message=summary, type=k["metric"]).text = summary
         ET.SubElement(case, "system-out").text = "\n".join([summary, *yield_lines[cid]]) + "\n"
         cases.append(case)
 
     verdict = document.get("verdict")
-    if (verdict == "error" and errors == 0) or (verdict == "fail" and failures == 0):
+    if (verdict == ERROR and errors == 0) or (verdict == FAIL and failures == 0):
         # not reached from qualify's own records; kept so the CI verdict is the campaign's
         case = _case(f"{campaign}.campaign", "verdict", 0.0)
         text = f"the campaign's verdict is {verdict}"
-        ET.SubElement(case, "error" if verdict == "error" else "failure", message=text).text = text
+        ET.SubElement(case, "error" if verdict == ERROR else "failure", message=text).text = text
         cases.append(case)
-        errors += verdict == "error"
-        failures += verdict == "fail"
+        errors += verdict == ERROR
+        failures += verdict == FAIL
 
     provenance = document.get("provenance") or {}
     attributes = {
@@ -203,7 +182,7 @@ def write_junit(path: Path, document: dict[str, Any]) -> None:
         ("campaign", campaign),
         ("verdict", verdict),
         ("runs", len(runs)),
-        *((f"runs_{v}", counts.get(v)) for v in ("pass", "fail", "error")),
+        *((f"runs_{v}", counts.get(v)) for v in (PASS, FAIL, ERROR)),
         ("campaign_sha256", provenance.get("campaign_sha256")),
         ("seed", provenance.get("seed")),
         ("qualify_version", provenance.get("qualify_version")),

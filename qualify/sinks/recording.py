@@ -9,6 +9,9 @@ One recording per run (recording id = run id, application id per campaign):
     /drive_limits       current limit in force, I^2 t RMS [A], current / voltage limited (0/1)
     /friction           T_f [Nm], z [rad]
     /controller         u computed and applied [V], and the controller's diagnostics
+    /flight/<quantity>  Mach, air speed [m/s], altitude [m], alpha [deg], q [kPa], C_h:
+                        those the run has (docs/outputs.md), one entity each (their scales differ)
+    /profile/<name>     a recorded profile's extra channels (columns.extra), as in its file
     /limits/{torque,actuator}/<criterion>       the limit of absolute-unit criteria, +-
     /criteria                                   a text log entry at each criterion's worst time
     /meta/{run,specification}                   static documents
@@ -40,6 +43,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 import rerun_bindings
 
+from qualify.evaluate.criteria import PASS
 from qualify.io.files import atomic_path
 from qualify.jit import jit
 from qualify.sinks.decimation import mark_extremes
@@ -112,6 +116,40 @@ GROUPS: dict[str, tuple[LoggedSeries, ...]] = {
     ),
     "/controller": (LoggedSeries("u [V]", "u_V"), LoggedSeries("u applied [V]", "u_applied_V")),
 }
+
+
+# The flight conditions (qualify/loads/flight.py): logged when the run has them (not NaN).
+FLIGHT_GROUPS: dict[str, tuple[LoggedSeries, ...]] = {
+    "/flight/mach": (LoggedSeries("Mach", "mach"),),
+    "/flight/airspeed": (LoggedSeries("air speed [m/s]", "airspeed_m_s"),),
+    "/flight/altitude": (LoggedSeries("altitude [m]", "altitude_m"),),
+    "/flight/alpha": (LoggedSeries("alpha [deg]", "alpha_rad", factor=DEG_PER_RAD),),
+    "/flight/dynamic_pressure": (LoggedSeries("q [kPa]", "dynamic_pressure_Pa", factor=1e-3),),
+    "/flight/hinge_moment_coeff": (LoggedSeries("C_h", "hinge_moment_coeff"),),
+}
+FLIGHT_VIEWS = {  # entity -> view name
+    "/flight/mach": "Mach",
+    "/flight/airspeed": "Air speed",
+    "/flight/altitude": "Altitude",
+    "/flight/alpha": "Angle of attack",
+    "/flight/dynamic_pressure": "Dynamic pressure",
+    "/flight/hinge_moment_coeff": "Hinge-moment coefficient",
+}
+
+
+def flight_groups(flight: dict[str, np.ndarray] | None) -> dict[str, tuple[LoggedSeries, ...]]:
+    """The flight entities a run logs: those whose column it has (finite, not NaN), and
+    ``/profile/<name>`` for each extra channel (``extra:<name>``) of its recorded profile."""
+    present = {name for name, v in (flight or {}).items() if v.size and np.isfinite(v).all()}
+    groups = {
+        entity: series
+        for entity, series in FLIGHT_GROUPS.items()
+        if all(s.column in present for s in series)
+    }
+    for column in sorted(c for c in present if c.startswith("extra:")):
+        name = column.removeprefix("extra:")
+        groups[f"/profile/{name}"] = (LoggedSeries(name, column),)
+    return groups
 
 
 def logged_groups(columns: list[str]) -> dict[str, tuple[LoggedSeries, ...]]:
@@ -232,6 +270,11 @@ def blueprint() -> rrb.Blueprint:
                 rrb.TimeSeriesView(name="Loading motor", origin="/loading_motor"),
                 rrb.TimeSeriesView(name="Friction", origin="/friction"),
                 rrb.TimeSeriesView(name="Drive limits", origin="/drive_limits"),
+                rrb.Tabs(
+                    *(rrb.TimeSeriesView(name=n, origin=e) for e, n in FLIGHT_VIEWS.items()),
+                    rrb.TimeSeriesView(name="Recorded channels", origin="/profile"),
+                    name="Flight conditions",
+                ),
                 rrb.TextLogView(name="Criteria (worst points)", origin="/criteria"),
                 rrb.TextDocumentView(name="Run", origin="/meta/run"),
             ),
@@ -305,8 +348,13 @@ def write_run_recording(
     signals: pd.DataFrame | None,
     control_rate_Hz: float,
     options: RecordingOptions,
+    flight: dict[str, np.ndarray] | None = None,
+    extra: dict[str, np.ndarray] | None = None,
 ) -> None:
     """Write one run's recording to ``path`` (atomically: a temporary file, then a rename).
+
+    ``flight`` holds the run's flight-condition series (NaN where it has none), ``extra``
+    its recorded profile's extra channels, both on the signals' rows.
 
     The file holds the run's data only; its layout is the campaign's blueprint
     file (:func:`write_blueprint`), which the viewer applies to every recording
@@ -316,7 +364,8 @@ def write_run_recording(
     with atomic_path(path) as tmp:
         with rr.RecordingStream(application, recording_id=record["id"]) as rec:
             rerun_bindings.save(path=str(tmp), default_blueprint=None, recording=rec.to_native())
-            _log_contents(rec, record, spec, signals, control_rate_Hz, options)
+            series = {**(flight or {}), **{f"extra:{k}": v for k, v in (extra or {}).items()}}
+            _log_contents(rec, record, spec, signals, control_rate_Hz, options, series)
         # The SDK keeps a dropped stream (two threads and its buffers, ~4 MB a run
         # here) until asked to clean up, and cleans up only streams nobody
         # references; a worker writes thousands of recordings. A worker forked from
@@ -363,8 +412,10 @@ def _log_contents(
     signals: pd.DataFrame | None,
     control_rate_Hz: float,
     options: RecordingOptions,
+    flight: dict[str, np.ndarray] | None = None,
 ) -> None:
-    """Everything one run's recording holds, logged to ``rec``."""
+    """Everything one run's recording holds, logged to ``rec``; ``flight`` has the flight
+    conditions and the profile's extra channels (``extra:<name>``)."""
     rec.send_recording_name(record["id"])
     rec.send_property(
         "run",
@@ -398,12 +449,19 @@ def _log_contents(
         rows = {name: i for i, name in enumerate(signals.columns)}
         for entity, series in logged_groups(list(signals.columns)).items():
             _send(rec, entity, series, table, rows, t_ns, bucket)
+        flown = flight_groups(flight)
+        if flown:
+            names = sorted({s.column for series in flown.values() for s in series})
+            values = np.ascontiguousarray(np.vstack([flight[name] for name in names]))
+            places = {name: i for i, name in enumerate(names)}
+            for entity, series in flown.items():
+                _send(rec, entity, series, values, places, t_ns, bucket)
         _log_limits(rec, spec, signals)
     for c in record.get("criteria", []):
         if c.get("time_s") is None:
             continue
         rec.set_time("time", duration=np.timedelta64(round(c["time_s"] * 1e9), "ns"))
-        level = rr.TextLogLevel.ERROR if c["verdict"] != "pass" else rr.TextLogLevel.INFO
+        level = rr.TextLogLevel.ERROR if c["verdict"] != PASS else rr.TextLogLevel.INFO
         value = "n/a" if c["value"] is None else f"{c['value']:.4g}"
         text = (
             f"{c['id']} worst: {c['metric']} = {value} {c['unit']} "

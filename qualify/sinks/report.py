@@ -1,69 +1,84 @@
 """HTML qualification reports rendered from stored results (never re-simulating).
 
     <out>/index.html                      every campaign, verdict, counts
-    <out>/<campaign>/index.html           cover, criteria, Monte Carlo, run matrix, deviations,
-                                          configuration, provenance, manifest, sign-off
+    <out>/<campaign>/index.html           cover, criteria, Monte Carlo (distributions and the
+                                          sensitivity to each dispersed parameter), run matrix,
+                                          deviations, configuration, provenance, manifest, sign-off
     <out>/<campaign>/manifest.html        every artifact with size and SHA-256
     <out>/<campaign>/runs/<id>/index.html one page per run with its plots
 
 Templates live in ``templates/`` (Jinja2, autoescaped), found through
 :mod:`qualify.shipped`. Pages need no network: styles, scripts and SVG plots
-are inline.
+are inline. Values are written by :mod:`qualify.sinks.values` (no Python
+spellings: ``None``, ``True``, ``nan``).
 """
 
 from __future__ import annotations
 
 import datetime as dt
 import functools
-import math
+import re
 from pathlib import Path
 from typing import Any
 
 import jinja2
+import markupsafe
 import numpy as np
 import pandas as pd
+import pyarrow.parquet as pq
 
 from qualify import __version__
-from qualify.evaluate.criteria import METRICS
-from qualify.evaluate.metrics import phasor
+from qualify.evaluate.criteria import ERROR, FAIL, PASS
+from qualify.evaluate.metrics import METRICS
 from qualify.io.files import atomic_write, read_json, sha256_of, verified_run_file
-from qualify.processes import worker_pool
+from qualify.processes import map_in_workers
 from qualify.rig.params import Rig, idealisations
 from qualify.shipped import TEMPLATES
 from qualify.sinks.layout import RECORDING_FILE, layout_file
 from qualify.sinks.parquet import SIGNALS_FILE
-from qualify.sinks.plots import Band, Chart, Series, histogram, render
+from qualify.sinks.plots import PALETTE, Band, Chart, Series, histogram, render, scatter
 from qualify.sinks.results import read_results
+from qualify.sinks.sensitivity import (
+    Correlation,
+    away_text,
+    chance_level,
+    rank_correlation,
+    rho_text,
+    sentence,
+)
+from qualify.sinks.values import MISSING, number, setting, window_text
 from qualify.units import DEG_PER_RAD
 
 MANIFEST_ON_INDEX = 60
 _VERDICT_WORDS = {
-    "pass": "PASS: all criteria met",
-    "fail": "FAIL: criteria not met",
-    "error": "ERROR: {errors} of {runs} run(s) did not complete or could not be judged",
+    PASS: "PASS: all criteria met",
+    FAIL: "FAIL: criteria not met",
+    ERROR: "ERROR: {errors} of {runs} run(s) did not complete or could not be judged",
 }
+
+
+def breakable(text: Any) -> markupsafe.Markup:
+    """Text, escaped, that may wrap after each ``.``, ``_`` and ``/`` (``<wbr>``): a long
+    parameter name or path wraps there in a narrow column (on paper) instead of widening it."""
+    escaped = str(markupsafe.escape(text))
+    return markupsafe.Markup(re.sub(r"([._/])(?=.)", r"\1<wbr>", escaped))
 
 
 @functools.cache  # one per process: compiling the templates is most of a small page's time
 def _environment() -> jinja2.Environment:
-    return jinja2.Environment(
+    environment = jinja2.Environment(
         loader=jinja2.FileSystemLoader(TEMPLATES),
         autoescape=jinja2.select_autoescape(["html"], default=True),
         undefined=jinja2.StrictUndefined,
         trim_blocks=True,
         lstrip_blocks=True,
     )
+    environment.filters["breakable"] = breakable
+    return environment
 
 
 def _write(path: Path, text: str, durable: bool = True) -> None:
     atomic_write(path, lambda handle: handle.write(text.encode()), durable)
-
-
-def _num(value: float | None, unit: str = "") -> str:
-    if value is None or (isinstance(value, float) and not math.isfinite(value)):
-        return "n/a" if value is None else str(value)
-    text = f"{value:.4g}"
-    return f"{text} {unit}".strip()
 
 
 def _flatten(tree: Any, prefix: str = "") -> list[tuple[str, str]]:
@@ -79,24 +94,15 @@ def _flatten(tree: Any, prefix: str = "") -> list[tuple[str, str]]:
 
 def _value_text(value: Any) -> str:
     """A configuration value as a reviewer reads it: no Python spellings (None, True)."""
-    if value is None:
-        return "none"
-    if isinstance(value, bool):
-        return "yes" if value else "no"
-    if isinstance(value, float):
-        return f"{value:g}"
-    if isinstance(value, list):
-        return ", ".join(_value_text(item) for item in value) or "none"
-    return str(value)
+    return setting(value)
 
 
 def _limit_text(metric: str, limit: float, unit: str) -> str:
-    return f"{'<=' if METRICS[metric].sense == 'max' else '>='} {_num(limit, unit)}"
+    return f"{'≤' if METRICS[metric].sense == 'max' else '≥'} {setting(limit)} {unit}".strip()
 
 
 def _window_text(window: dict[str, Any]) -> str:
-    end = window["end_s"] if window["end_s"] is not None else "end"
-    return f"{window['start_s']:g} to {end}"
+    return window_text(window.get("start_s"), window.get("end_s"))
 
 
 def _generated() -> str:
@@ -113,15 +119,39 @@ def _limit_band(criteria: list[dict], metrics: tuple[str, ...], end: float, scal
             start = c.get("start_s", 0.0) or 0.0
             stop = c.get("end_s") or end
             limit = c["limit"] * scale
-            bands.append(Band(start, stop, -limit, limit, f"{c['id']}: +-{c['limit']:g}"))
+            label = f"{c['id']}: ±{setting(c['limit'])} {c.get('unit', '')}".strip()
+            bands.append(Band(start, stop, -limit, limit, label))
     return bands
 
 
 CHART_COLUMNS = ("time_s", "torque_ref_Nm", "torque_load_Nm", "theta_cmd_rad", "theta_a_rad", "u_V")
+# the flight conditions, charted when the run has them (finite; runs stored before have none)
+FLIGHT_CHARTS = (  # column, title, axis label, factor from SI
+    ("mach", "Flight: Mach number", "Mach", 1.0),
+    ("airspeed_m_s", "Flight: true air speed", "air speed [m/s]", 1.0),
+    ("altitude_m", "Flight: altitude", "altitude [m]", 1.0),
+    ("alpha_rad", "Flight: angle of attack", "alpha [deg]", DEG_PER_RAD),
+    ("dynamic_pressure_Pa", "Flight: dynamic pressure", "q [kPa]", 1e-3),
+    ("hinge_moment_coeff", "Flight: hinge-moment coefficient", "C_h", 1.0),
+)
+
+
+def flight_charts(signals: pd.DataFrame) -> list[Chart]:
+    """A chart for each flight condition the run has (its column present and finite)."""
+    t = signals["time_s"].to_numpy()
+    charts = []
+    for column, title, label, factor in FLIGHT_CHARTS:
+        if column not in signals.columns:
+            continue
+        values = signals[column].to_numpy()
+        if values.size and np.isfinite(values).all():
+            charts.append(Chart(title, "time [s]", label, [Series(t, values * factor, label)]))
+    return charts
 
 
 def run_charts(signals: pd.DataFrame, record: dict[str, Any], spec: dict[str, Any]) -> list[str]:
-    """The run page's plots: torque, torque error with limits, position, position error, effort."""
+    """The run page's plots: torque, torque error with limits, position, position error, effort,
+    and the flight conditions the run has."""
     column = {name: signals[name].to_numpy() for name in CHART_COLUMNS}
     t = column["time_s"]
     end = float(t[-1]) if t.size else 0.0
@@ -130,7 +160,7 @@ def run_charts(signals: pd.DataFrame, record: dict[str, Any], spec: dict[str, An
     worst = [
         (c["time_s"], f"{c['id']} worst")
         for c in criteria
-        if c.get("time_s") is not None and c["verdict"] != "pass"
+        if c.get("time_s") is not None and c["verdict"] != PASS
     ]
     torque_error = column["torque_load_Nm"] - column["torque_ref_Nm"]
     peak = (float(np.max(np.abs(column["torque_ref_Nm"]))) if t.size else 0.0) or 1.0
@@ -175,6 +205,7 @@ def run_charts(signals: pd.DataFrame, record: dict[str, Any], spec: dict[str, An
             vlines=worst,
         ),
         Chart("Controller effort", "time [s]", "u [V]", [Series(t, column["u_V"], "u")]),
+        *flight_charts(signals),
     ]
     return [render(chart) for chart in charts]
 
@@ -184,28 +215,30 @@ def render_run_page(
 ) -> None:
     """``runs/<id>/index.html`` of one run.
 
-    ``signals`` (the stored rows, at least :data:`CHART_COLUMNS`) saves reading
-    them back from the run's signals file.
+    ``signals`` (the stored rows, at least :data:`CHART_COLUMNS`, and the flight
+    columns it has) saves reading them back from the run's signals file.
     """
     run_dir = folder / "runs" / record["id"]
     spec_file = verified_run_file(run_dir, record, "spec.json")
     spec = read_json(spec_file) if spec_file else {}
     stored = verified_run_file(run_dir, record, SIGNALS_FILE) if signals is None else None
     if stored is not None:
-        signals = pd.read_parquet(stored, columns=list(CHART_COLUMNS))
+        present = set(pq.read_schema(stored).names)
+        flown = [c for c, *_ in FLIGHT_CHARTS if c in present]  # files of format 2 have none
+        signals = pd.read_parquet(stored, columns=[*CHART_COLUMNS, *flown])
     charts = [] if signals is None else run_charts(signals, record, spec)
     criteria = [
         {
             **c,
-            "value_text": _num(c["value"], c["unit"]),
+            "value_text": number(c["value"], c["unit"]),
             "limit_text": _limit_text(c["metric"], c["limit"], c["unit"]),
-            "margin_text": _num(c["margin"], c["unit"]),
-            "time_text": _num(c.get("time_s")),
+            "margin_text": number(c["margin"], c["unit"]),
+            "time_text": number(c.get("time_s")),
         }
         for c in record.get("criteria", [])
     ]
     parameters = [("seed", str(record["seed"]))] + [
-        (k, str(v)) for k, v in sorted(record.get("parameters", {}).items())
+        (k, setting(v)) for k, v in sorted(record.get("parameters", {}).items())
     ]
     parameters += _flatten({k: v for k, v in spec.items() if k not in ("criteria",)})
     html = (
@@ -215,7 +248,7 @@ def render_run_page(
             campaign=campaign,
             run=record,
             criteria=criteria,
-            failed=[c for c in criteria if c["verdict"] == "fail" and c.get("time_s") is not None],
+            failed=[c for c in criteria if c["verdict"] == FAIL and c.get("time_s") is not None],
             charts=charts,
             parameters=parameters,
             recording=(run_dir / RECORDING_FILE).is_file(),
@@ -226,11 +259,6 @@ def render_run_page(
         )
     )
     _write(run_dir / "index.html", html, durable=False)  # rendered again by `qualify report`
-
-
-def _render_run_page_job(args: tuple[str, str, dict[str, Any]]) -> None:
-    folder, campaign, record = args
-    render_run_page(Path(folder), campaign, record)
 
 
 # ----------------------------------------------------------------------------- campaign page
@@ -251,41 +279,25 @@ def _manifest(folder: Path, known: dict[str, dict[str, Any]]) -> list[dict[str, 
     return files
 
 
-def _bode(document: dict[str, Any], folder: Path) -> list[str]:
-    """Amplitude ratio and phase per run for campaigns with a sinusoidal torque reference."""
-    reference = (document.get("configuration") or {}).get("torque_reference")
-    if not reference:
-        return []
-    # settle as the double-ten criteria do (their window's start)
-    starts = [
-        c["window"]["start_s"] for c in document["criteria"] if c["metric"].startswith("double_ten")
-    ]
-    settle_s = min(starts, default=0.0)
-    by_controller: dict[str, list[tuple[float, complex]]] = {}
+def _bode(document: dict[str, Any]) -> list[str]:
+    """Amplitude ratio and phase per run for runs with a sinusoidal torque reference, from
+    the frequency response each run's results hold (over its double-ten window)."""
+    by_controller: dict[str, list[tuple[float, float, float]]] = {}
     for run in document["runs"]:
-        path = verified_run_file(folder / "runs" / run["id"], run, SIGNALS_FILE)
-        spec_path = verified_run_file(folder / "runs" / run["id"], run, "spec.json")
-        if path is None or spec_path is None:
+        response = run.get("frequency_response")
+        if response is None:
             continue
-        frequency = read_json(spec_path)["torque_reference"]["frequency_Hz"]
-        signals = pd.read_parquet(path)
-        window = signals[signals.time_s >= settle_s]
-        t = window.time_s.to_numpy()
-        ratio = phasor(t, window.torque_meas_Nm.to_numpy(), frequency) / phasor(
-            t, window.torque_ref_Nm.to_numpy(), frequency
-        )
         by_controller.setdefault(run["parameters"].get("controller", "run"), []).append(
-            (frequency, ratio)
+            (response["frequency_Hz"], response["gain"], response["phase_deg"])
         )
     if not by_controller:
         return []
     gains, phases = [], []
     for name, points in by_controller.items():
         points.sort(key=lambda point: point[0])  # Monte Carlo draws share frequencies
-        f = np.array([p[0] for p in points])
-        h = np.array([p[1] for p in points])
-        gains.append(Series(f, np.abs(h), name, markers=True))
-        phases.append(Series(f, np.degrees(np.angle(h)), name, markers=True))
+        f, gain, phase = (np.array(column) for column in zip(*points, strict=True))
+        gains.append(Series(f, gain, name, markers=True))
+        phases.append(Series(f, phase, name, markers=True))
     f_all = np.concatenate([s.x for s in gains])
     lo, hi = float(f_all.min()), float(f_all.max())
     return [
@@ -295,7 +307,7 @@ def _bode(document: dict[str, Any], folder: Path) -> list[str]:
                 "frequency [Hz]",
                 "ratio",
                 gains,
-                bands=[Band(lo, hi, 0.9, 1.1, "double-ten: +-10 %")],
+                bands=[Band(lo, hi, 0.9, 1.1, "double-ten: ±10 %")],
                 log_x=True,
             )
         ),
@@ -305,7 +317,7 @@ def _bode(document: dict[str, Any], folder: Path) -> list[str]:
                 "frequency [Hz]",
                 "phase [deg]",
                 phases,
-                bands=[Band(lo, hi, -10.0, 10.0, "double-ten: +-10 deg")],
+                bands=[Band(lo, hi, -10.0, 10.0, "double-ten: ±10 deg")],
                 log_x=True,
             )
         ),
@@ -316,12 +328,21 @@ def _results(folder: Path) -> dict[str, Any]:
     return read_results(folder / "results.json")
 
 
+def _selection_text(selection: dict[str, Any]) -> str:
+    """A criterion's ``applies_to`` in words: ``load torque_reference; controller afsmc or
+    smc`` ('' for every run)."""
+    return "; ".join(
+        f"{key} {' or '.join(map(setting, v if isinstance(v, list) else [v]))}"
+        for key, v in selection.items()
+    )
+
+
 def _error_reason(record: dict[str, Any]) -> str:
     """Why a run is in error: it did not complete, or criteria could not be evaluated."""
     if record.get("error"):
         return f"did not complete: {record['error']}"
     return "; ".join(
-        f"{c['id']}: {c['message']}" for c in record["criteria"] if c["verdict"] == "error"
+        f"{c['id']}: {c['message']}" for c in record["criteria"] if c["verdict"] == ERROR
     )
 
 
@@ -345,19 +366,157 @@ def render_run_pages(folder: Path, jobs: int = 1, missing_only: bool = False) ->
     runs = document["runs"]
     if missing_only:
         runs = [r for r in runs if not (folder / "runs" / r["id"] / "index.html").is_file()]
-    jobs_args = [(str(folder), document["campaign"]["name"], r) for r in runs]
-    if jobs > 1 and len(jobs_args) > 8:
-        with worker_pool(jobs) as pool:
-            list(pool.map(_render_run_page_job, jobs_args, chunksize=16))
-    else:
-        for job in jobs_args:
-            _render_run_page_job(job)
+    pages = [(folder, document["campaign"]["name"], r) for r in runs]
+    map_in_workers(render_run_page, pages, jobs, serial_below=9)
 
 
 def render_campaign_report(folder: Path, jobs: int = 1) -> Path:
     """Render a campaign's report and its run pages from its stored results."""
     render_run_pages(folder, jobs)
     return render_campaign_page(folder)
+
+
+def _criterion_values(runs: list[dict[str, Any]], criterion: str) -> list[float | None]:
+    """A criterion's value in each run (None where it has none: an error, not evaluated)."""
+    values = []
+    for r in runs:
+        c = next((c for c in r.get("criteria", []) if c["id"] == criterion), None)
+        values.append(None if c is None else c["value"])
+    return values
+
+
+def _parameter_cell(value: Any) -> dict[str, Any]:
+    if isinstance(value, int | float) and not isinstance(value, bool):
+        return {"text": number(value), "cls": "num", "sort": repr(float(value))}
+    return {"text": "" if value is None else setting(value), "cls": "", "sort": None}
+
+
+def _run_matrix(
+    runs: list[dict[str, Any]], statistics: list[dict[str, Any]], dispersed: list[str]
+) -> dict[str, Any]:
+    """The run matrix: run, the parameters that vary (the matrix's), verdict, each criterion's
+    value, then the dispersed (Monte Carlo) parameters, a group the reader can fold away.
+    Parameters with one value in every run (of several) are said once above the table."""
+    names = sorted({k for r in runs for k in r.get("parameters", {})})
+    values = {p: [r.get("parameters", {}).get(p) for r in runs] for p in names}
+    common = [
+        (p, setting(values[p][0]))
+        for p in names
+        if p not in dispersed and len(runs) > 1 and all(v == values[p][0] for v in values[p])
+    ]
+    varying = [p for p in names if p not in dispersed and p not in dict(common)]
+    folded = [p for p in dispersed if p in values]
+    columns = (
+        [{"header": "run", "cls": ""}]
+        + [{"header": p, "cls": ""} for p in varying]
+        + [{"header": "verdict", "cls": ""}]
+        + [{"header": f"{s['id']} [{s['unit']}]", "cls": "num"} for s in statistics]
+        + [{"header": p, "cls": "dispersed"} for p in folded]
+    )
+    rows = []
+    for i, r in enumerate(runs):
+        by_id = {c["id"]: c for c in r.get("criteria", [])}
+        cells = [{"text": r["id"], "cls": "", "sort": None, "href": f"runs/{r['id']}/index.html"}]
+        cells += [_parameter_cell(values[p][i]) for p in varying]
+        cells.append({"text": r["verdict"], "cls": r["verdict"], "sort": None})
+        for s in statistics:
+            c = by_id.get(s["id"])
+            if c is None or c["value"] is None:
+                cls = f"num {ERROR}" if r["verdict"] == ERROR else "num"
+                cells.append({"text": MISSING, "cls": cls, "sort": "NaN"})
+            else:
+                text = number(c["value"])
+                cells.append({"text": text, "cls": f"num {c['verdict']}", "sort": repr(c["value"])})
+        cells += [{**_parameter_cell(values[p][i]), "cls": "num dispersed"} for p in folded]
+        rows.append({"verdict": r["verdict"], "cells": cells})
+    return {"columns": columns, "rows": rows, "common": common, "dispersed": folded}
+
+
+def _rho_cell(c: Correlation) -> str:
+    shape = away_text(c)
+    return rho_text(c.rho) + (f", {shape}" if shape else "")
+
+
+def _sensitivity(
+    runs: list[dict[str, Any]], statistics: list[dict[str, Any]], dispersed: list[str]
+) -> dict[str, Any]:
+    """Each criterion's metric against each dispersed parameter: Spearman's rho, the most
+    sensitive parameter in words, and a scatter per pair with the limit drawn."""
+    parameters = {p: [r.get("parameters", {}).get(p) for r in runs] for p in dispersed}
+    cells = [
+        tuple(
+            sorted((k, repr(v)) for k, v in r.get("parameters", {}).items() if k not in dispersed)
+        )
+        for r in runs
+    ]
+    criteria = []
+    for s in statistics:
+        metric = _criterion_values(runs, s["id"])
+        verdicts = [
+            next((c["verdict"] for c in r.get("criteria", []) if c["id"] == s["id"]), ERROR)
+            for r in runs
+        ]
+        correlations = [rank_correlation(p, metric, parameters[p], cells) for p in dispersed]
+        charts = []
+        for correlation in correlations:
+            x = parameters[correlation.parameter]
+            groups = []
+            for verdict, color in ((PASS, PALETTE[0]), (FAIL, PALETTE[1])):
+                chosen = [
+                    (float(a), float(b))
+                    for a, b, v in zip(x, metric, verdicts, strict=True)
+                    if v == verdict and a is not None and b is not None
+                ]
+                if chosen:
+                    xs, ys = (np.array(column) for column in zip(*chosen, strict=True))
+                    groups.append(Series(xs, ys, f"{verdict} ({len(chosen)})", color=color))
+            charts.append(
+                scatter(
+                    f"{s['id']}: rho {_rho_cell(correlation)}",
+                    correlation.parameter,
+                    f"{s['metric']} [{s['unit']}]",
+                    groups,
+                    s["limit"],
+                    f"limit {_limit_text(s['metric'], s['limit'], s['unit'])}",
+                )
+            )
+        defined = [c for c in correlations if c.rho is not None]
+        top = max(defined, key=lambda c: c.dependence).parameter if defined else None
+        criteria.append(
+            {
+                "id": s["id"],
+                "metric": s["metric"],
+                "runs": max((c.runs for c in correlations), default=0),
+                "sentence": sentence(s["id"], correlations),
+                "rho": {c.parameter: c for c in correlations},
+                "top": top,
+                "charts": charts,
+            }
+        )
+    rows = [
+        {
+            "parameter": p,
+            "cells": [
+                {
+                    "text": _rho_cell(c["rho"][p]),
+                    "title": c["rho"][p].reason,
+                    "top": c["top"] == p,
+                }
+                for c in criteria
+            ],
+        }
+        for p in dispersed
+    ]
+    n = max((c["runs"] for c in criteria), default=0)
+    chance = chance_level(n, len(set(cells)))
+    return {
+        "parameters": dispersed,
+        "criteria": criteria,
+        "rows": rows,
+        "runs": n,
+        "cells": len(set(cells)),
+        "chance": None if chance is None else f"{chance:.2f}",
+    }
 
 
 def render_campaign_page(folder: Path) -> Path:
@@ -385,7 +544,7 @@ def render_campaign_page(folder: Path) -> Path:
         )
         if s["min_yield_pct"] is not None:
             judged = "lower bound" if s["judged_on"] == "lower_bound" else "observed yield"
-            yield_text += f"; {judged} >= {s['min_yield_pct']:g} % required"
+            yield_text += f"; {judged} ≥ {s['min_yield_pct']:g} % required"
         statistics.append(
             {
                 **s,
@@ -394,52 +553,28 @@ def render_campaign_page(folder: Path) -> Path:
                 "sense_words": "upper limit" if sense == "max" else "lower limit",
                 "limit_text": _limit_text(s["metric"], s["limit"], s["unit"]),
                 "window": _window_text(window),
-                "worst_text": _num(worst, s["unit"])
+                "applies_to": _selection_text(c.get("applies_to") or {}),
+                "worst_text": number(worst, s["unit"])
                 + (f" ({s['worst_run']})" if s.get("worst_run") else ""),
-                "margin_text": _num(margin, s["unit"]),
+                "margin_text": number(margin, s["unit"]),
                 "reading": c.get("reading", "true"),  # results written before readings: true
             }
         )
-    parameter_names = sorted({k for r in runs for k in r.get("parameters", {})})
-    rows = []
-    for r in runs:
-        by_id = {c["id"]: c for c in r.get("criteria", [])}
-        cells = []
-        for s in statistics:
-            c = by_id.get(s["id"])
-            if c is None or c["value"] is None:
-                cells.append(
-                    {
-                        "text": "n/a",
-                        "verdict": "error" if r["verdict"] == "error" else "",
-                        "sort": "NaN",
-                    }
-                )
-            else:
-                cells.append(
-                    {"text": f"{c['value']:.4g}", "verdict": c["verdict"], "sort": repr(c["value"])}
-                )
-        texts = {
-            p: (f"{v:.4g}" if isinstance(v, float) else str(v))
-            for p, v in r.get("parameters", {}).items()
-        }
-        rows.append(
-            {**r, "cells": cells, "parameter_texts": {p: texts.get(p, "") for p in parameter_names}}
-        )
+    monte_carlo = document.get("configuration", {}).get("monte_carlo") or {}
+    dispersed = sorted(monte_carlo.get("dispersions") or {})
+    matrix = _run_matrix(runs, statistics, dispersed)
     histograms = []
-    if len(runs) > 1 and document.get("configuration", {}).get("monte_carlo"):
+    review: dict[str, Any] | None = None
+    if len(runs) > 1 and monte_carlo:
         for s in statistics:
             values = np.array(
-                [
-                    c["value"]
-                    for r in runs
-                    for c in r.get("criteria", [])
-                    if c["id"] == s["id"] and c["value"] is not None
-                ],
-                dtype=float,
+                [v for v in _criterion_values(runs, s["id"]) if v is not None], dtype=float
             )
             title = f"{s['id']}: {s['metric']} (yield {s['yield_pct']:.1f} %)"
-            histograms.append(histogram(values, s["limit"], title, f"{s['metric']} [{s['unit']}]"))
+            histograms.append(
+                histogram(values, s["limit"], title, f"{s['metric']} [{s['unit']}]", unit=s["unit"])
+            )
+        review = _sensitivity(runs, statistics, dispersed) if dispersed else None
     provenance = document["provenance"]
     provenance_rows = [
         (k, v) for k, v in _flatten({k: v for k, v in provenance.items() if k != "judgements"})
@@ -476,7 +611,7 @@ def render_campaign_page(folder: Path) -> Path:
         provenance_rows=provenance_rows,
         verdict=document["verdict"],
         verdict_words=_VERDICT_WORDS[document["verdict"]].format(
-            errors=document["counts"]["error"], runs=len(runs)
+            errors=document["counts"][ERROR], runs=len(runs)
         ),
         judgements=provenance.get("judgements", []),
         limits_as_simulated=provenance["simulated_under"]["campaign_sha256"]
@@ -485,13 +620,14 @@ def render_campaign_page(folder: Path) -> Path:
         rig_source=_rig_source(document),
         counts=document["counts"],
         statistics=statistics,
-        runs=rows,
-        parameter_names=parameter_names,
+        runs=runs,
+        matrix=matrix,
         histograms=histograms,
-        bode=_bode(document, folder),
+        sensitivity=review,
+        bode=_bode(document),
         idealisations=idealised,
         deviations=[
-            {"id": r["id"], "reason": _error_reason(r)} for r in runs if r["verdict"] == "error"
+            {"id": r["id"], "reason": _error_reason(r)} for r in runs if r["verdict"] == ERROR
         ],
         configuration=configuration,
         manifest=manifest[:MANIFEST_ON_INDEX],

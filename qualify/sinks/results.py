@@ -13,6 +13,7 @@ from typing import Any
 from qualify import __version__
 from qualify.errors import OutputError
 from qualify.io.files import read_json, write_json
+from qualify.plugins import loaded_plugins
 
 RUN_ID = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.=-]*")  # what expand makes; never a path
 RESULTS_FORMAT = 2  # of results.json; readers refuse another with a clear message
@@ -37,7 +38,8 @@ def git_commit(folder: Path) -> str | None:
 
 
 def provenance(campaign_file: Path, sha256: str, seed: int) -> dict[str, Any]:
-    """Where the results come from: campaign file and hash, software versions, date, seed;
+    """Where the results come from: campaign file and hash, software versions and the
+    plug-ins loaded (``qualify --plugin``: module, file, SHA-256), date, seed;
     ``simulated_under`` the campaign hash, date and version the runs were simulated with
     (the same until ``qualify judge`` re-judges them) and ``judgements`` the re-judgements
     since (none yet)."""
@@ -57,6 +59,7 @@ def provenance(campaign_file: Path, sha256: str, seed: int) -> dict[str, Any]:
         "packages": versions,
         "date_utc": date,
         "seed": seed,
+        "plugins": loaded_plugins(),
         "simulated_under": {
             "campaign_sha256": sha256,
             "date_utc": date,

@@ -38,11 +38,12 @@ from qualify.control import (
     TorqueController,
 )
 from qualify.control.tuning import MAX_SENSITIVITY, tune_pi
-from qualify.evaluate.metrics import meets_double_ten, peak_abs, phasor, tracking_error
+from qualify.evaluate.metrics import meets_double_ten, peak_abs, response_ratio, tracking_error
 from qualify.loads import ProportionalLoad
 from qualify.profiles import ManoeuvreProfile, MultiSineProfile, SineComponent, SineProfile
 from qualify.rig import Rig
 from qualify.sim import Scenario, SimulationResult, simulate
+from qualify.sim.simulate import sine_torque_reference
 
 GRADIENT_NM_PER_DEG = 10.0
 TRANSIENT_S = 0.5
@@ -201,27 +202,21 @@ def torque_response(
     rig: Rig | None = None,
 ) -> complex:
     """Reading / T_r at one frequency for a sinusoidal reference (actuator locked, or moving)."""
-    w = 2 * math.pi * frequency_Hz
     periods = max(4, math.ceil(0.3 * frequency_Hz))
     settle = 0.4
     duration = round((settle + periods / frequency_Hz) * 1e4 + 1) / 1e4
-
-    def reference(t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        s, c = np.sin(w * t), np.cos(w * t)
-        return amplitude_Nm * s, amplitude_Nm * w * c, -amplitude_Nm * w * w * s
-
     scenario = Scenario(
         duration_s=duration,
         actuator="prescribed" if moving else "locked",
         profile=MOVING_ACTUATOR if moving else None,
-        torque_ref=reference,
+        torque_ref=sine_torque_reference(amplitude_Nm, frequency_Hz),
     )
     sig = simulate(rig or Rig(), controller, scenario).signals
     window = sig.time_s.to_numpy() >= settle
     t = sig.time_s.to_numpy()[window]
     reject = (MOVING_ACTUATOR.frequency_Hz, 2 * MOVING_ACTUATOR.frequency_Hz) if moving else ()
-    measured = phasor(t, sig.torque_meas_Nm.to_numpy()[window], frequency_Hz, reject)
-    return measured / phasor(t, sig.torque_ref_Nm.to_numpy()[window], frequency_Hz, reject)
+    measured, wanted = sig.torque_meas_Nm.to_numpy()[window], sig.torque_ref_Nm.to_numpy()[window]
+    return response_ratio(t, measured, wanted, frequency_Hz, reject)
 
 
 def double_ten_bandwidth_Hz(

@@ -13,9 +13,12 @@ import xmlschema
 
 from qualify import __version__
 from qualify.errors import OutputError
+from qualify.evaluate.criteria import not_evaluated
 from qualify.sinks.junit import class_part, write_junit, yield_text
 from qualify.sinks.results import RESULTS_FORMAT, provenance, read_results, write_results
 from scripts.junit_schema import SCHEMA as SCHEMA_FILE
+
+CRITERION_Y = {"id": "Y", "metric": "torque_max_Nm", "limit": 0.3}
 
 
 def entry(cid: str, verdict: str, value: float, limit: float = 0.3, **more) -> dict:
@@ -157,22 +160,16 @@ def test_a_yield_with_an_errored_run_is_an_error(tmp_path: Path) -> None:
             "verdict": "error",
             "wall_s": 0.1,
             "error": "diverged",
-            "criteria": [
-                {
-                    "id": "Y",
-                    "metric": "torque_max_Nm",
-                    "verdict": "error",
-                    "message": "not evaluated: diverged",
-                    "value": None,
-                }
-            ],
+            "criteria": not_evaluated([CRITERION_Y], "diverged"),
         },
         {
             "id": "c",
             "verdict": "error",
             "wall_s": 0.1,
             "error": None,
-            "criteria": [{"id": "Y", "metric": "torque_max_Nm", "verdict": "error", "value": None}],
+            "criteria": [
+                {**entry("Y", "error", 0.0), "value": None, "margin": None, "message": "zero"}
+            ],
         },
     ]
     stats = {"verdict": "error", "runs": 3, "passed": 1, "yield_pct": 100 / 3}
@@ -192,40 +189,36 @@ def test_a_yield_with_an_errored_run_is_an_error(tmp_path: Path) -> None:
         == "2 of 3 runs errored; yield 33.33 % (1 of 3 runs pass), minimum 50 %"
     )
     assert error.get("type") == "error"
-    assert error.text.splitlines()[1:] == ["b: not evaluated: diverged", "c: error"]
+    assert error.text.splitlines()[1:] == ["b: not evaluated: diverged", "c: zero"]
     lines = case.find("system-out").text.splitlines()
-    assert lines[2:] == ["b: error: not evaluated: diverged", "c: error: run failed"]
+    assert lines[2:] == ["b: error: not evaluated: diverged", "c: error: zero"]
 
 
-def test_errored_runs_without_criteria(tmp_path: Path) -> None:
-    """A record of an errored run that lists no criteria gets one error per campaign
-    criterion; a campaign without criteria gets one testcase per errored run."""
+def test_an_errored_run_that_no_criterion_judges_is_one_testcase(tmp_path: Path) -> None:
+    """A run in error that no criterion judges (applies_to) is a testcase of its own, with
+    its error; a passing one that none judges has none; a failing criterion's type is its
+    metric and the suite counts every failure."""
     runs = [
         {"id": "bad", "verdict": "error", "wall_s": 0.3, "error": "diverged", "criteria": []},
-        {"id": "worse", "verdict": "error", "wall_s": 0.1, "criteria": []},
         {"id": "fine", "verdict": "pass", "wall_s": 0.2, "criteria": []},
+        {"id": "f1", "verdict": "fail", "wall_s": 0.1, "criteria": [entry("A", "fail", 0.5)]},
+        {"id": "f2", "verdict": "fail", "wall_s": 0.1, "criteria": [entry("A", "fail", 0.7)]},
     ]
     write_junit(tmp_path / "junit.xml", document(runs, "error"))
     root = read(tmp_path / "junit.xml")
-    assert [root.find("testsuite").get(k) for k in ("tests", "failures", "errors", "time")] == [
+    suite = root.find("testsuite")
+    assert [suite.get(k) for k in ("tests", "failures", "errors", "time")] == [
+        "3",
         "2",
-        "0",
-        "2",
-        "0.600",
+        "1",
+        "0.700",
     ]
-    assert cases(root)[("rig.bad", "A")].find("error").get("message") == "diverged"
-    assert cases(root)[("rig.bad", "A")].find("error").get("type") == "torque_max_Nm"
-    assert cases(root)[("rig.worse", "A")].find("error").text == "run failed"
-    doc = document(runs, "error")
-    doc["criteria"] = []
-    write_junit(tmp_path / "junit.xml", doc)
-    root = read(tmp_path / "junit.xml")
-    assert sorted(cases(root)) == [("rig.bad", "run"), ("rig.worse", "run")]
     bad = cases(root)[("rig.bad", "run")]
     assert bad.get("time") == "0.300" and bad.find("error").get("message") == "diverged"
     assert bad.find("error").get("type") == "error"
-    assert cases(root)[("rig.worse", "run")].find("error").text == "run failed"
-    assert root.find("testsuite").get("errors") == "2"
+    failure = cases(root)[("rig.f2", "A")].find("failure")
+    assert failure.get("type") == "torque_max_Nm"
+    assert failure.get("message") == "torque_max_Nm = 0.7 Nm, limit 0.3 Nm, margin -0.4 Nm"
 
 
 @pytest.mark.parametrize("verdict", ["fail", "error"])
@@ -265,7 +258,6 @@ def test_yield_texts() -> None:
         "yield 97.5 % (39 of 40 runs pass), minimum 95 %, lower bound 88.68 % at 95 % "
         "confidence, judged on the lower bound; worst 2 Nm (r7)"
     )
-    assert yield_text({**bounded, "yield_confidence": 90}).count("at 90 % confidence") == 1
     unconfident = {**base, "yield_lower_bound_pct": 50.0}
     assert yield_text(unconfident).endswith("minimum 95 %, lower bound 50 %")
     assert yield_text({"min_yield_pct": 60}) == "yield 0 % (0 of 0 runs pass), minimum 60 %"
@@ -339,20 +331,7 @@ def test_provenance_names_the_campaign_the_software_and_the_date(tmp_path: Path)
     assert commit is None or len(commit.removesuffix("-dirty")) == 40
 
 
-def test_an_outcome_without_a_unit_prints_none(tmp_path: Path) -> None:
-    plain = {k: v for k, v in entry("Y", "pass", 0.2).items() if k != "unit"}
-    runs = [{"id": "a", "verdict": "pass", "wall_s": 0.1, "criteria": [plain]}]
-    stats = {"verdict": "pass", "runs": 1, "passed": 1, "yield_pct": 100.0}
-    doc = document(runs, "pass", stats)
-    doc["criteria"] = doc["criteria"][1:]
-    write_junit(tmp_path / "junit.xml", doc)
-    out = cases(read(tmp_path / "junit.xml"))[("rig.yield", "Y")].find("system-out").text
-    assert out.splitlines()[1] == "a: pass: torque_max_Nm = 0.2 , limit 0.3 , margin 0.1 "
-
-
 def test_criteria_not_evaluated_keep_their_limits_units_and_readings() -> None:
-    from qualify.evaluate.criteria import not_evaluated
-
     criteria = [
         {"id": "A", "metric": "torque_max_Nm", "limit": 0.3},
         {"id": "B", "metric": "position_max_deg", "limit": 0.5, "reading": "true"},

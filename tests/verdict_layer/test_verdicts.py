@@ -11,8 +11,9 @@ import pandas as pd
 import pytest
 from scipy.stats import binom
 
-from qualify.evaluate.criteria import ERROR, FAIL, PASS, RunContext, evaluate, not_evaluated
+from qualify.evaluate.criteria import ERROR, FAIL, PASS, evaluate, not_evaluated
 from qualify.evaluate.metrics import (
+    RunContext,
     meets_double_ten,
     peak_abs,
     position_tracking,

@@ -1,0 +1,216 @@
+"""Which dispersed parameter a criterion's metric follows, over a campaign's Monte Carlo runs.
+
+For each criterion and each dispersed parameter, over the runs where both have a finite
+value, ranked within each matrix cell when the campaign has several (so that the matrix's own
+effect, another frequency or controller, does not hide what a parameter does within a cell):
+
+- ``rho``, Spearman's rank correlation of the metric with the parameter: +1 when the metric
+  rises whenever the parameter does, -1 when it falls, near 0 when it follows no monotone
+  trend;
+- ``away``, Spearman's rank correlation of the metric with the parameter's distance from its
+  median: near +1 when the metric rises as the parameter moves away from the median either
+  way (a trough at the median: a controller tuned to the nominal plant does worst at both
+  ends), near -1 when it falls (a peak). It is what rho cannot see: for such a dependence
+  rho is near 0.
+
+Both are undefined (None, never nan) with fewer than 3 such runs or when the metric or the
+parameter is the same in every one of them. A pair's dependence is the larger of |rho| and
+|away|, ``away`` counting only when it is the larger one and at least :data:`LITTLE`.
+:func:`sentence` names the parameter with the largest dependence and says in words how
+strongly, and which way, the metric follows it.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.stats import rankdata
+
+from qualify.sinks.values import number
+
+MIN_RUNS = 3
+LITTLE = 0.2  # a dependence below this: the parameter matters little
+STRENGTHS = ((0.7, "strongly"), (0.4, "moderately"), (LITTLE, "weakly"))
+
+
+@dataclass(frozen=True)
+class Correlation:
+    """How one metric follows one parameter over ``runs`` runs: ``rho`` (monotone) and
+    ``away`` (with the distance from the parameter's ``median``); both None when undefined,
+    and ``reason`` says why."""
+
+    parameter: str
+    rho: float | None
+    runs: int
+    reason: str = ""
+    away: float | None = None
+    median: float | None = None
+    cells: int = 1  # the matrix cells it was ranked within
+
+    @property
+    def non_monotone(self) -> bool:
+        """Whether the metric follows the distance from the median more than the parameter."""
+        if self.away is None or self.rho is None:
+            return False
+        return abs(self.away) >= LITTLE and abs(self.away) > abs(self.rho)
+
+    @property
+    def dependence(self) -> float:
+        """How strongly the metric follows the parameter: |away| for a non-monotone
+        dependence, else |rho| (0 when undefined)."""
+        if self.rho is None:
+            return 0.0
+        return abs(self.away or 0.0) if self.non_monotone else abs(self.rho)
+
+
+def _finite(value: object) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def _centred_ranks(values: np.ndarray, cells: np.ndarray) -> np.ndarray:
+    """Each value's rank within its cell (ties averaged), less the cell's mean rank."""
+    out = np.empty_like(values)
+    for cell in np.unique(cells):
+        chosen = cells == cell
+        ranks = rankdata(values[chosen])
+        out[chosen] = ranks - ranks.mean()
+    return out
+
+
+def _spearman(x: np.ndarray, y: np.ndarray, cells: np.ndarray) -> float | None:
+    """Spearman's rho within cells: the correlation of the values' ranks taken within each
+    cell. With one cell it is Spearman's rho (scipy.stats.spearmanr); with several, the
+    matrix's own effect on the metric (another frequency, another controller) does not
+    hide the dependence inside each cell."""
+    rx, ry = _centred_ranks(x, cells), _centred_ranks(y, cells)
+    scale = math.sqrt(float(np.sum(rx * rx)) * float(np.sum(ry * ry)))
+    return None if scale == 0 else float(np.clip(np.sum(rx * ry) / scale, -1.0, 1.0))
+
+
+def rank_correlation(
+    parameter: str,
+    metric: Sequence[float | None],
+    values: Sequence[float | None],
+    cells: Sequence[object] | None = None,
+) -> Correlation:
+    """How ``metric`` follows ``values`` (paired by run) over the runs where both are finite;
+    with ``cells`` (each run's matrix cell), ranked within each cell."""
+    keys = [0] * len(metric) if cells is None else list(cells)
+    index = {key: i for i, key in enumerate(dict.fromkeys(keys))}
+    triples = [
+        (m, v, index[k])
+        for m, v, k in zip(metric, values, keys, strict=True)
+        if _finite(m) and _finite(v)
+    ]
+    if len(triples) < MIN_RUNS:
+        return Correlation(
+            parameter, None, len(triples), f"fewer than {MIN_RUNS} runs with a value"
+        )
+    y, x, cell = (np.array(column, dtype=float) for column in zip(*triples, strict=True))
+    rho = _spearman(x, y, cell)
+    if rho is None or np.ptp(y) == 0 or np.ptp(x) == 0:
+        if np.ptp(y) == 0:
+            reason = "the metric is the same in every run"
+        elif np.ptp(x) == 0:
+            reason = "the parameter is the same in every run"
+        elif np.bincount(cell.astype(int)).max() < 2:
+            reason = "a single run in each matrix cell"
+        else:
+            reason = "nothing varies within a matrix cell"
+        return Correlation(parameter, None, len(triples), reason)
+    medians = {c: float(np.median(x[cell == c])) for c in np.unique(cell)}
+    distance = np.abs(x - np.array([medians[c] for c in cell]))
+    away = _spearman(distance, y, cell)
+    return Correlation(
+        parameter, rho, len(triples), away=away, median=float(np.median(x)), cells=len(medians)
+    )
+
+
+def rho_text(rho: float | None) -> str:
+    """rho to two decimals (``0.82``, ``-0.35``), ``undefined`` when it is."""
+    return "undefined" if rho is None else f"{rho:.2f}"
+
+
+def away_text(c: Correlation) -> str:
+    """A non-monotone dependence in short: ``∪ 0.97`` (a trough at the median), ``∩ 0.90``
+    (a peak); empty for a monotone one."""
+    if not c.non_monotone or c.away is None:
+        return ""
+    return f"{'∪' if c.away > 0 else '∩'} {abs(c.away):.2f}"
+
+
+def chance_level(runs: int, cells: int = 1) -> float | None:
+    """|rho| that chance alone reaches about one time in twenty for ``runs`` independent
+    runs ranked within ``cells`` cells: two standard errors of rho under no dependence,
+    2 / sqrt(runs - cells); None when that is 1 or more (too few runs to tell)."""
+    if runs - cells < 1:
+        return None
+    level = 2.0 / math.sqrt(runs - cells)
+    return level if level < 1.0 else None
+
+
+def _strength(dependence: float) -> str:
+    return next(word for bound, word in STRENGTHS if dependence >= bound)
+
+
+def _follows(c: Correlation) -> str:
+    """How the metric follows the parameter, in words, after the criterion's id."""
+    if c.non_monotone and c.away is not None and c.rho is not None:
+        way = "rises" if c.away > 0 else "falls"
+        return (
+            f"{way} {_strength(c.dependence)} as {c.parameter} moves away from its median "
+            f"{number(c.median)} either way (rank correlation with that distance "
+            f"{rho_text(c.away)}; Spearman rho {rho_text(c.rho)} does not show it)"
+        )
+    assert c.rho is not None
+    if c.rho > 0:
+        return (
+            f"rises {_strength(c.dependence)} with {c.parameter} (Spearman rho {rho_text(c.rho)})"
+        )
+    return (
+        f"falls {_strength(c.dependence)} as {c.parameter} rises (Spearman rho {rho_text(c.rho)})"
+    )
+
+
+def _short(c: Correlation) -> str:
+    shape = away_text(c)
+    return f"{c.parameter} (rho {rho_text(c.rho)}{', ' + shape if shape else ''})"
+
+
+def sentence(criterion: str, correlations: Sequence[Correlation]) -> str:
+    """The most sensitive parameter in words, e.g. ``TT-1 rises strongly with K (Spearman
+    rho 0.82); the other parameters matter little (|rho| < 0.2).``"""
+    defined = sorted((c for c in correlations if c.rho is not None), key=lambda c: -c.dependence)
+    undefined = [c for c in correlations if c.rho is None]
+    if not defined:
+        reasons = sorted({c.reason for c in undefined}) or ["no dispersed parameter"]
+        return f"{criterion}: the rank correlation is undefined ({'; '.join(reasons)})."
+    top, others = defined[0], defined[1:]
+    if top.dependence < LITTLE and not others:
+        text = (
+            f"{criterion} follows {top.parameter} little "
+            f"(Spearman rho {rho_text(top.rho)}, |rho| < {LITTLE:g})"
+        )
+    elif top.dependence < LITTLE:
+        text = (
+            f"{criterion} follows none of the dispersed parameters: every |rho| < {LITTLE:g} "
+            f"(the largest, {rho_text(top.rho)}, with {top.parameter})"
+        )
+    else:
+        text = f"{criterion} {_follows(top)}"
+        notable = [c for c in others if c.dependence >= LITTLE]
+        little = [c for c in others if c.dependence < LITTLE]
+        if notable:
+            text += f"; then {', '.join(_short(c) for c in notable)}"
+        if len(little) == 1:
+            which = little[0].parameter if notable else "the other parameter"
+            text += f"; {which} matters little (|rho| < {LITTLE:g})"
+        elif little:
+            which = "the others" if notable else "the other parameters"
+            text += f"; {which} matter little (|rho| < {LITTLE:g})"
+    for c in undefined:
+        text += f"; rho is undefined for {c.parameter} ({c.reason})"
+    return text + "."
