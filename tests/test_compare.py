@@ -66,8 +66,8 @@ def case_study(tmp_path_factory) -> tuple[Path, Path]:
 def test_case_study_afsmc_to_pid_regresses_on_the_torque_margins(
     case_study, tmp_path: Path, capsys
 ) -> None:
-    """Both pass, but PID + FF tracks the torque worse: TT-1's margin shrinks by 1.2 % of
-    its limit, TT-2's by 2.3 %, more than the default 1 %."""
+    """Both pass, but PID + FF tracks the torque worse: TT-1's and TT-2's margins shrink by
+    more than the default 1 % of their limits."""
     afsmc, pid = case_study
     capsys.readouterr()
     status, comparison = _compare(afsmc, pid, tmp_path / "cmp")
@@ -80,11 +80,17 @@ def test_case_study_afsmc_to_pid_regresses_on_the_torque_margins(
         ("run_criterion_margin", "TT-1", "nominal"),
         ("run_criterion_margin", "TT-2", "nominal"),
     }
-    assert "regression: TT-2: worst margin 2.883 % -> 2.815 %" in out
+    margins = [
+        {c["id"]: c["limit"] - c["worst"] for c in _strict(side / "results.json")["statistics"]}
+        for side in (afsmc, pid)
+    ]  # both limits are upper limits
+    a, b = (m["TT-2"] for m in margins)
+    assert f"regression: TT-2: worst margin {a:.4g} % -> {b:.4g} %" in out
     assert "more than the tolerance of 1 % of the limit" in out
     assert "PASS -> PASS, B REGRESSES" in out
     tt2 = next(c for c in comparison["criteria"] if c["id"] == "TT-2")
-    assert tt2["margin_delta_pct_of_limit"] == pytest.approx(-2.287, abs=0.01)
+    assert tt2["margin_delta_pct_of_limit"] == pytest.approx((b - a) / tt2["a"]["limit"] * 100)
+    assert tt2["margin_delta_pct_of_limit"] < -1  # beyond the default tolerance
     assert tt2["margin_delta"] == pytest.approx(tt2["b"]["worst_margin"] - tt2["a"]["worst_margin"])
     (run,) = comparison["runs"]["matched_runs"]
     assert (run["id"], run["changed"], run["inputs_changed"]) == ("nominal", True, True)
@@ -370,14 +376,29 @@ def test_a_criterion_or_run_that_disappeared_regresses_one_that_appeared_does_no
     comparison = compare_documents(fewer, document)
     assert comparison["regressions"] == []
     assert next(c for c in comparison["criteria"] if c["id"] == "PT-1")["in"] == "b"
+    worst_of = _worst_margin_runs(document)
+    best = next(r["id"] for r in document["runs"] if r["id"] not in worst_of.values())
     shorter = copy.deepcopy(document)
-    shorter["runs"] = shorter["runs"][1:]  # without afsmc-mc0000, worst on no criterion
+    shorter["runs"] = [r for r in document["runs"] if r["id"] != best]
     assert _kinds(compare_documents(document, shorter)) == {("runs_missing", None, None)}
     comparison = compare_documents(shorter, document)
-    assert (comparison["runs"]["only_b"], comparison["regressions"]) == (["afsmc-mc0000"], [])
-    # a run only in B still counts in B's worst margin: here pid-mc0002, TT-1's worst
-    shorter["runs"] = document["runs"][:-1]
-    assert _kinds(compare_documents(shorter, document)) == {("criterion_margin", "TT-1", None)}
+    assert (comparison["runs"]["only_b"], comparison["regressions"]) == ([best], [])
+    # a run only in B still counts in B's worst margin: a criterion's worst run missing
+    # from A makes exactly the criteria it is worst of regress from A to B
+    worst = worst_of["TT-1"]
+    shorter["runs"] = [r for r in document["runs"] if r["id"] != worst]
+    expected = {("criterion_margin", c, None) for c, r in worst_of.items() if r == worst}
+    assert _kinds(compare_documents(shorter, document)) == expected
+
+
+def _worst_margin_runs(document: dict) -> dict[str, str]:
+    """Each criterion's run with the smallest margin (all finite in this campaign)."""
+    worst: dict[str, tuple[float, str]] = {}
+    for run in document["runs"]:
+        for c in run["criteria"]:
+            if c["id"] not in worst or c["margin"] < worst[c["id"]][0]:
+                worst[c["id"]] = (c["margin"], run["id"])
+    return {cid: run for cid, (_, run) in worst.items()}
 
 
 def test_a_run_that_errors_in_b_regresses(document) -> None:

@@ -290,3 +290,20 @@ def test_a_servo_rate_that_does_not_divide_the_control_rate_is_refused_before_ru
         "actuator.servo.sample_rate_Hz: expected an integer divisor of the control rate "
         "5000 Hz, got 10000"
     )
+
+
+def test_a_run_keeps_its_seed_and_inputs_when_an_axis_grows(tmp_path: Path) -> None:
+    """A value added to an axis moves the other runs in the matrix but changes none of them."""
+    dispersed = MIXED + (
+        "seed: 11\nmonte_carlo:\n  runs: 3\n  dispersions:\n"
+        "    rig.shaft.stiffness_Nm_per_rad: {distribution: uniform, spread_pct: 5}\n"
+    )
+    grown = dispersed.replace("frequency_Hz: [5, 20]", "frequency_Hz: [5, 12, 20]")
+    before = {s.id: s for s in _specs(tmp_path, dispersed)}
+    after = {s.id: s for s in expand(load_campaign(_write(tmp_path, grown, "grown.yaml")))}
+    assert set(before) < set(after)
+    moved = [i for i in before if before[i].index != after[i].index]
+    assert moved  # the runs after the new value stand elsewhere now
+    for run_id, spec in before.items():
+        assert (after[run_id].seed, after[run_id].inputs_sha256) == (spec.seed, spec.inputs_sha256)
+    assert len({s.seed for s in after.values()}) == len(after)  # every run its own noise

@@ -11,7 +11,9 @@ Monte Carlo draw i disperses the parameters with PCG64(SeedSequence([seed, i]))
 in sorted path order, the same at every matrix point (common random numbers:
 controller i and controller j meet the same dispersed rig, so comparisons
 are paired). Each run's own seed (sensor noise) comes from
-SeedSequence([seed, i, p]) for matrix point p.
+SeedSequence([seed, i, *words]), words the first 128 bits of the SHA-256 of its
+matrix point's id (the run id without its mcNNNN): a run keeps its seed when
+values are added to or removed from an axis, wherever it then stands.
 """
 
 from __future__ import annotations
@@ -248,6 +250,12 @@ def _label(value: Any) -> str:
     return re.sub(r"[^A-Za-z0-9_.=-]+", "-", text)
 
 
+def _point_words(point_id: str) -> list[int]:
+    """The matrix point's part of its runs' seeds: four 32-bit words of its id's SHA-256."""
+    digest = hashlib.sha256(point_id.encode()).digest()
+    return [int.from_bytes(digest[i : i + 4], "little") for i in range(0, 16, 4)]
+
+
 MAX_REDRAWS = 100  # monte_carlo.invalid_draws: redraw gives up after this many
 
 
@@ -373,7 +381,6 @@ def expand(loaded: LoadedCampaign) -> list[RunSpec]:
     reached: set[str] = set()
     used: set[int] = set()  # the criteria that judge some run
     specs: list[RunSpec] = []
-    point = 0
     for selection in selections(c):
         data = json.loads(json.dumps(base))
         parameters: dict[str, Any] = {}
@@ -407,6 +414,7 @@ def expand(loaded: LoadedCampaign) -> list[RunSpec]:
             _check_windows(loaded, point_data, judged, run_id)
             point_data["criteria"] = [k for _, k in judged]
             used.update(i for i, _ in judged)
+            point_words = _point_words(run_id)
             draws = c.monte_carlo.runs if c.monte_carlo else 1
             for draw in range(draws):
                 run = json.loads(json.dumps(point_data))
@@ -419,7 +427,7 @@ def expand(loaded: LoadedCampaign) -> list[RunSpec]:
                     reached.update(drawn)
                     run_parameters.update(drawn)
                 own = np.random.Generator(
-                    np.random.PCG64(np.random.SeedSequence([c.seed, draw, point]))
+                    np.random.PCG64(np.random.SeedSequence([c.seed, draw, *point_words]))
                 )
                 seed = int(own.integers(0, 2**62))
                 run["seed"] = seed
@@ -434,7 +442,6 @@ def expand(loaded: LoadedCampaign) -> list[RunSpec]:
                         criteria_sha256=criteria_digest(run),
                     )
                 )
-            point += 1
     for field, paths in (
         ("matrix", [p for p, _ in axes]),
         ("monte_carlo.dispersions", dispersions),

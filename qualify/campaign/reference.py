@@ -81,9 +81,10 @@ The actuator mode is the campaign's: with `actuator: coupled` the
 torque-reference runs follow their profile too (the double-ten with the
 actuator moving, the seed's disturbance case); a double-ten with the
 actuator locked is a campaign of its own. Each run's seed (its sensor noise)
-comes from its Monte Carlo draw and its position in the matrix, so adding an
-axis changes the noise of runs it does not reach: `qualify compare` then
-sees their noise change.
+comes from the campaign's `seed`, its Monte Carlo draw and its run id, never
+its position: adding a value to an axis (or a profile, load or controller
+where there are several already) leaves the other runs bit-identical, so
+`qualify compare` matches them unchanged.
 
 A criterion judges every run unless it says `applies_to`: keys are `profile`,
 `load`, `controller` or a parameter axis of the matrix, values one choice or

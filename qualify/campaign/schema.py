@@ -429,7 +429,10 @@ class Campaign(StrictModel):
 
     campaign: CampaignInfo = Field(description="Name, description, unit under test.")
     seed: Annotated[int, Field(ge=0, lt=2**63)] = Field(
-        0, description="Campaign seed: each run derives its own from it and its index."
+        0,
+        description=(
+            "Campaign seed: each run derives its own from it, its Monte Carlo draw and its run id."
+        ),
     )
     rig: RigSpec = Field(
         default_factory=RigSpec, description="The rig's parameters (the seed's by default)."
