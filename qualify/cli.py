@@ -282,6 +282,18 @@ def _compare(args: argparse.Namespace) -> int:
     return EXIT_FAIL if comparison["regressed"] else EXIT_PASS
 
 
+def _baseline_accept(args: argparse.Namespace) -> int:
+    from qualify.baselines import accept
+
+    target, manifest = accept(args.folder, args.name, args.to, args.replace)
+    print(
+        f"{args.folder} -> {target}: baseline {manifest['name']!r} of campaign "
+        f"{manifest['campaign']} ({manifest['verdict'].upper()}, {manifest['runs']} run(s)), "
+        f"results.json SHA-256 {manifest['results_sha256']}"
+    )
+    return EXIT_PASS
+
+
 def _schema(args: argparse.Namespace) -> int:
     import json
 
@@ -417,6 +429,21 @@ def _parser() -> argparse.ArgumentParser:
         help="changed runs given a page with their signals overlaid (50)",
     )
     compare.set_defaults(handler=_compare)
+
+    baseline = commands.add_parser("baseline", help="accepted baselines of baseline criteria")
+    baseline_commands = baseline.add_subparsers(dest="baseline_command", required=True)
+    accept = baseline_commands.add_parser(
+        "accept",
+        help="copy a reviewed campaign folder to a baseline, its results.json hash recorded",
+    )
+    accept.add_argument("folder", type=Path, metavar="FOLDER", help="<out>/<campaign>, finished")
+    where = accept.add_mutually_exclusive_group()
+    where.add_argument(
+        "--as", dest="name", metavar="NAME", help="to ./baselines/NAME (default: the folder's name)"
+    )
+    where.add_argument("--to", type=Path, metavar="DIR", help="to DIR")
+    accept.add_argument("--replace", action="store_true", help="replace a baseline already there")
+    accept.set_defaults(handler=_baseline_accept)
 
     view = commands.add_parser("view", help="open a campaign's Rerun recording in the viewer")
     view.add_argument("folder", type=Path, metavar="DIR", help="<out>/<campaign>")

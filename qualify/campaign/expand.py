@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 from pydantic import TypeAdapter, ValidationError
 
+from qualify.baselines import RESULTS_FILE, criterion_baseline
 from qualify.campaign.loader import CampaignError, LoadedCampaign, printable
 from qualify.campaign.matrix import (
     has_torque_reference,
@@ -88,18 +89,30 @@ def input_files(data: dict[str, Any]) -> list[str]:
 
 
 def campaign_inputs(loaded: LoadedCampaign, specs: list[RunSpec]) -> list[dict[str, Any]]:
-    """Every file the campaign's runs are made from: the campaign, its rig file and each
-    profile and table file, with role, size and SHA-256 (sorted by role, then path)."""
+    """Every file the campaign's runs are made from or judged against: the campaign, its rig
+    file, each profile and table file and each baseline's results.json, with role, size and
+    SHA-256 (sorted by role, then path)."""
     named = {(str(loaded.path.resolve()), "campaign")}
     if loaded.campaign.rig.from_file is not None:
         named.add((str(loaded.campaign.rig.from_file), "rig"))
     for spec in specs:
         named.update(_role_files(spec.data))
-    order = {"campaign": 0, "rig": 1, "profile": 2, "table": 3}
+    named.update((str(folder / RESULTS_FILE), "baseline") for folder in loaded.baselines)
+    order = {"campaign": 0, "rig": 1, "profile": 2, "table": 3, "baseline": 4}
     return [
         {"role": role, "path": path, **file_entry(Path(path))}
         for path, role in sorted(named, key=lambda item: (order[item[1]], item[0]))
     ]
+
+
+def _with_baselines(loaded: LoadedCampaign, data: dict[str, Any], run_id: str) -> None:
+    """Give each baseline criterion of a run its baseline's folder, accepted hash and what
+    the baseline holds of this run (:func:`qualify.baselines.criterion_baseline`)."""
+    by_id = {k.id: k.baseline for k in loaded.campaign.criteria if k.baseline}
+    for k in data["criteria"]:
+        if k["id"] in by_id:
+            folder = by_id[k["id"]].folder
+            k["baseline"] = criterion_baseline(loaded.baselines[folder], k, run_id)
 
 
 def _json_digest(data: Any) -> hashlib._Hash:
@@ -363,6 +376,7 @@ def expand(loaded: LoadedCampaign) -> list[RunSpec]:
                 "reading": k.reading,
                 "min_yield_pct": k.min_yield_pct,
                 "yield_confidence": k.yield_confidence,
+                **({"baseline": k.baseline.settings()} if k.baseline else {}),
             }
             for k in c.criteria
         ],
@@ -423,6 +437,7 @@ def expand(loaded: LoadedCampaign) -> list[RunSpec]:
                 )
                 seed = int(own.integers(0, 2**62))
                 run["seed"] = seed
+                _with_baselines(loaded, run, run_id)
                 specs.append(
                     RunSpec(
                         id=run_id,

@@ -8,7 +8,7 @@ campaign file's folder.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -17,6 +17,7 @@ from ruamel.yaml import YAML
 from ruamel.yaml.comments import CommentedMap
 from ruamel.yaml.error import MarkedYAMLError
 
+from qualify.baselines import Baseline, open_baseline
 from qualify.campaign.schema import Campaign
 from qualify.errors import ParameterError, QualifyError
 from qualify.io.files import sha256_of
@@ -59,6 +60,7 @@ class LoadedCampaign:
     rig: Rig
     document: Any  # the YAML tree, for locating later errors
     confined_to: Path | None = None  # with --confine: every file read lies under this folder
+    baselines: dict[Path, Baseline] = field(default_factory=dict)  # the criteria's, by folder
 
     def check_confined(self, file: Path, field: str) -> None:
         """Refuse a file outside the campaign's folder tree when the campaign is confined."""
@@ -149,7 +151,19 @@ def _resolve_paths(campaign: Campaign, base: Path) -> Campaign:
     rig = campaign.rig
     if rig.from_file is not None:
         rig = rig.model_copy(update={"from_file": absolute(rig.from_file)})
-    return campaign.model_copy(update={"profiles": profiles, "loads": loads, "rig": rig})
+    criteria = [
+        k.model_copy(
+            update={
+                "baseline": k.baseline.model_copy(update={"folder": absolute(k.baseline.folder)})
+            }
+        )
+        if k.baseline
+        else k
+        for k in campaign.criteria
+    ]
+    return campaign.model_copy(
+        update={"profiles": profiles, "loads": loads, "rig": rig, "criteria": criteria}
+    )
 
 
 def _rig_of(campaign: Campaign, path: Path, document: Any) -> Rig:
@@ -231,6 +245,16 @@ def load_campaign(path: Path, confine: bool = False) -> LoadedCampaign:
                 raise CampaignError(
                     f"{path}:{line}: loads.{name}.coefficients.file: {exc}"
                 ) from None
+    baselines: dict[Path, Baseline] = {}
+    for i, criterion in enumerate(campaign.criteria):
+        if criterion.baseline is not None and criterion.baseline.folder not in baselines:
+            folder, field = criterion.baseline.folder, f"criteria[{i}].baseline.folder"
+            check_inside(folder, root, path, document, field)
+            try:
+                baselines[folder] = open_baseline(folder)
+            except QualifyError as exc:
+                line = line_of(document, split_path(field))
+                raise CampaignError(f"{path}:{line}: {field}: {exc}") from None
     rig = _rig_of(campaign, path, document)
     return LoadedCampaign(
         campaign=campaign,
@@ -239,4 +263,5 @@ def load_campaign(path: Path, confine: bool = False) -> LoadedCampaign:
         rig=rig,
         document=document,
         confined_to=root,
+        baselines=baselines,
     )

@@ -25,7 +25,8 @@ from pydantic_core import core_schema
 
 from qualify.campaign.quantities import QuantityError, quantity_pattern, to_unit, units_of_kind
 from qualify.control import AdaptiveFuzzySlidingMode, OpenLoop, PidFeedforward, SlidingMode
-from qualify.evaluate.metrics import METRICS
+from qualify.evaluate.baseline import baseline_metric, signal_unit
+from qualify.evaluate.metrics import BASELINE_UNITS, METRICS
 from qualify.fields import Finite, NonNegative, Positive, StrictModel, given_in_json
 from qualify.io.tables import cell_text
 from qualify.loads import HingeMomentLoad, ProportionalLoad
@@ -63,6 +64,9 @@ PARTS = {"controller": ControllerSpec, "load": LoadSpec, "profile": ProfileSpec}
 ADAPTERS = {name: TypeAdapter(part) for name, part in PARTS.items()}
 
 
+BASELINE_METRICS = tuple(baseline_metric(unit) for unit in BASELINE_UNITS)
+
+
 def _known_metric(name: str) -> str:
     if name not in METRICS:
         raise ValueError(
@@ -80,7 +84,7 @@ class _MetricNames:
         return core_schema.no_info_after_validator_function(_known_metric, handler(source))
 
     def __get_pydantic_json_schema__(self, schema: Any, handler: GetJsonSchemaHandler) -> Any:
-        return {"type": "string", "enum": list(METRICS)}
+        return {"type": "string", "enum": [m for m in METRICS if m not in BASELINE_METRICS]}
 
 
 MetricName = Annotated[str, _MetricNames()]
@@ -219,18 +223,110 @@ def _quantity(units: Any) -> dict[str, Any]:
     return {"anyOf": [{"type": "number"}, {"type": "string", "pattern": quantity_pattern(units)}]}
 
 
-class CriterionSpec(StrictModel):
-    """One requirement: a metric over a window against a limit."""
+class BaselineSpec(StrictModel):
+    """A baseline criterion: a signal of each run against the same run (same run id) of an
+    accepted baseline, within a band (see docs/baselines.md)."""
 
-    model_config = ConfigDict(json_schema_extra=_limit_in_the_metric_unit)
+    folder: Path = Field(
+        description="The baseline's folder (made by `qualify baseline accept`), relative to "
+        "this campaign file."
+    )
+    signal: str = Field(
+        description="The signal column compared, its name ending in its unit: "
+        f"{', '.join(f'`_{u}`' for u in BASELINE_UNITS)} (e.g. `torque_meas_Nm`, "
+        "`theta_a_meas_rad`; the columns are listed in docs/outputs.md).",
+        json_schema_extra={"pattern": rf"_(?:{'|'.join(BASELINE_UNITS)})$"},
+    )
+    abs_tol: float | str = Field(
+        0.0,
+        description="Absolute tolerance in the signal's unit: a number, or a string with a "
+        "unit of the same kind (`0.05 Nm`, `0.1 deg`).",
+        json_schema_extra=lambda schema: schema.update(_quantity(UNITS)),
+    )
+    rel_tol_pct: NonNegative = Field(
+        0.0, description="Relative tolerance in % of |baseline|; the band is the larger one."
+    )
+    time_tol_s: NonNegative = Field(
+        0.0,
+        description="Time tolerance [s]: the band at t spans the baseline's band over "
+        "t +- time_tol_s (its smallest lower and largest upper edge there).",
+    )
+
+    @field_validator("signal")
+    @classmethod
+    def _signal_with_a_unit(cls, value: str) -> str:
+        if signal_unit(value) is None:
+            endings = ", ".join(f"_{u}" for u in BASELINE_UNITS)
+            raise ValueError(f"expected a signal whose name ends in its unit ({endings})")
+        return value
+
+    @field_validator("abs_tol")
+    @classmethod
+    def _tolerance_in_the_signal_unit(cls, value: float | str, info: Any) -> float | str:
+        signal = info.data.get("signal")
+        if signal is not None:
+            unit = signal_unit(signal)
+            if isinstance(value, str) and unit not in UNITS:
+                raise ValueError(f"expected a number in {unit} (no other unit converts to it)")
+            try:
+                number = to_unit(value, unit)
+            except QuantityError as exc:
+                raise ValueError(str(exc)) from None
+            if not number >= 0.0:
+                raise ValueError(f"expected a tolerance >= 0, got {value!r}")
+        return value
+
+    def settings(self) -> dict[str, Any]:
+        """Signal and tolerances in SI (``rel_tol`` a fraction), as a run's criterion has them."""
+        return {
+            "signal": self.signal,
+            "abs_tol": to_unit(self.abs_tol, signal_unit(self.signal)),
+            "rel_tol": self.rel_tol_pct / 100.0,
+            "time_tol_s": self.time_tol_s,
+        }
+
+
+def _criterion_rules(schema: dict[str, Any]) -> None:
+    """JSON Schema: a metric and its limit, or a baseline (and then no metric, limit or
+    reading: ``CriterionSpec._baseline_sets_metric_and_limit``)."""
+    _limit_in_the_metric_unit(schema)
+    schema["required"] = ["id"]
+    schema["oneOf"] = [
+        {"required": ["metric", "limit"], "properties": {"baseline": NULL}},
+        {
+            "required": ["baseline"],
+            "properties": {
+                "baseline": {"type": "object"},
+                **dict.fromkeys(_NOT_WITH_BASELINE, False),
+            },
+        },
+    ]
+
+
+_NOT_WITH_BASELINE = ("metric", "limit", "reading")
+
+
+class CriterionSpec(StrictModel):
+    """One requirement: a metric over a window against a limit, or a signal against its
+    baseline."""
+
+    model_config = ConfigDict(json_schema_extra=_criterion_rules)
 
     id: Identifier = Field(description="Criterion id, unique in the campaign (e.g. TT-1).")
     requirement: str = Field("", description="Reference to the requirement it verifies.")
-    metric: MetricName = Field(description="What is measured; see the metric table.")
+    metric: MetricName = Field(
+        description="What is measured; see the metric table (not with `baseline`)."
+    )
     limit: float | str = Field(
         description="Limit in the metric's unit: a number, or a string with a unit of the "
         f"same kind (`2 Nm`, `0.5 deg`, `1 %`; units: {', '.join(UNITS)}).",
         json_schema_extra=lambda schema: schema.update(_quantity(UNITS)),
+    )
+    baseline: BaselineSpec | None = Field(
+        None,
+        description="Instead of metric and limit: compare a signal with the same run of an "
+        "accepted baseline; the value is the worst excess beyond the band, in the signal's "
+        "unit (0 passes).",
     )
     window: WindowSpec = Field(
         default_factory=WindowSpec, description="The part of the run judged; default: all of it."
@@ -261,6 +357,32 @@ class CriterionSpec(StrictModel):
         "`min_yield_pct` it only sets the confidence of the bound the report shows "
         "(default 0.95).",
     )
+
+    @model_validator(mode="before")
+    @classmethod
+    def _baseline_sets_metric_and_limit(cls, data: Any) -> Any:
+        """A baseline criterion's metric is its signal unit's baseline excess, its limit 0;
+        a criterion without a baseline names a metric (not a baseline one) and a limit."""
+        if not isinstance(data, dict):
+            return data
+        if data.get("baseline") is None:
+            if data.get("metric") in BASELINE_METRICS:
+                raise ValueError(
+                    f"metric: {data['metric']} is a baseline criterion's value: give "
+                    "baseline: {folder, signal, ...} instead of metric and limit"
+                )
+            return data
+        given = [key for key in _NOT_WITH_BASELINE if key in data]
+        if given:
+            raise ValueError(
+                f"{given[0]}: a baseline criterion judges its signal's worst excess beyond "
+                f"the baseline's band against 0: leave out {', '.join(given)}"
+            )
+        signal = data["baseline"].get("signal") if isinstance(data["baseline"], dict) else None
+        # a signal without a unit fails the baseline's own validation, which says why; the
+        # first unit stands in for it, so that no "metric: required" joins that message
+        unit = (signal_unit(signal) if isinstance(signal, str) else None) or BASELINE_UNITS[0]
+        return {**data, "metric": baseline_metric(unit), "limit": 0.0}
 
     @field_validator("limit")
     @classmethod

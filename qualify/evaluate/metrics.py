@@ -11,12 +11,15 @@ import math
 import re
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 import pandas as pd
 
 from qualify.units import UNITS
+
+if TYPE_CHECKING:
+    from qualify.evaluate.baseline import BaselineBand
 
 MEASURED, TRUE = "measured", "true"
 # the columns a criterion reads for the actual torque and actuator angle
@@ -134,6 +137,7 @@ class RunContext:
     analytic_torque_per_volt: complex | None = None  # the rig's T_L/u there, by analysis
     sensor_response: complex = 1.0  # the torque read-out's gain there (measured over true)
     reading: str = MEASURED  # judge what the rig measures, or the plant's true values
+    band: BaselineBand | None = None  # a baseline criterion's, cut to its window
 
     def column(self, quantity: str) -> str:
         """The signal column holding ``quantity`` (torque or angle) as this criterion reads it."""
@@ -302,6 +306,15 @@ def _thermal_use(w: pd.DataFrame, ctx: RunContext) -> MetricValue:
     return MetricValue(value, float(w.time_s.iloc[worst]))
 
 
+def _baseline_excess(w: pd.DataFrame, ctx: RunContext) -> MetricValue:
+    if ctx.band is None:
+        raise EvaluationError("a baseline criterion is judged against its baseline's band")
+    return ctx.band.excess(w)
+
+
+# the units of the signals a baseline criterion compares (a signal's name ends in its unit)
+BASELINE_UNITS = ("Nm", "rad", "rad_s", "rad_s2", "A", "V")
+
 METRICS: dict[str, Metric] = {
     m.name: m
     for m in [
@@ -445,6 +458,17 @@ METRICS: dict[str, Metric] = {
             "(100: the limit folds back to the continuous current)",
             _thermal_use,
         ),
+    ]
+    + [
+        Metric(
+            f"baseline_excess_{unit}",
+            unit,
+            "max",
+            f"a baseline criterion's value (written as `baseline:`, never as a metric): how "
+            f"far a signal in {unit} goes outside its baseline's band, at worst",
+            _baseline_excess,
+        )
+        for unit in BASELINE_UNITS
     ]
 }
 

@@ -159,6 +159,15 @@ def configuration_of(loaded: LoadedCampaign) -> dict[str, Any]:
     }
 
 
+def _with_baselines(provenance_of: dict[str, Any], loaded: LoadedCampaign) -> dict[str, Any]:
+    """The provenance with the baselines the criteria judge against (folder: manifest's
+    name, campaign, verdict, date and results.json SHA-256), when there are any."""
+    kept = {k: v for k, v in provenance_of.items() if k != "baselines"}
+    if loaded.baselines:
+        kept["baselines"] = {str(f): b.provenance() for f, b in loaded.baselines.items()}
+    return kept
+
+
 def campaign_document(
     loaded: LoadedCampaign,
     runs: list[dict[str, Any]],
@@ -184,7 +193,9 @@ def campaign_document(
         },
         "verdict": verdict,
         "counts": counts,
-        "provenance": provenance_of or provenance(loaded.path.resolve(), loaded.sha256, c.seed),
+        "provenance": _with_baselines(
+            provenance_of or provenance(loaded.path.resolve(), loaded.sha256, c.seed), loaded
+        ),
         "inputs": inputs,
         "configuration": configuration_of(loaded),
         "criteria": criteria,

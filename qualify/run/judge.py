@@ -66,13 +66,16 @@ class Judgement:
 
 def definition(document: dict[str, Any]) -> dict[str, Any]:
     """What defines a campaign's simulations in a results document: everything but the
-    criteria (and the execution settings, which never change the numbers)."""
+    criteria and the baselines they judge against (and the execution settings, which never
+    change the numbers)."""
     return {
         "campaign": {k: document["campaign"][k] for k in ("name", "unit_under_test")},
         "configuration": document["configuration"],
         "seed": document["provenance"]["seed"],
         "input files": {  # the campaign file itself changes with its criteria
-            f["path"]: f["sha256"] for f in document["inputs"] if f["role"] != "campaign"
+            f["path"]: f["sha256"]
+            for f in document["inputs"]
+            if f["role"] not in ("campaign", "baseline")
         },
     }
 

@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from qualify.baselines import drawable_bands, run_band
 from qualify.campaign.schema import ADAPTERS, SineTorqueReference
 from qualify.control import OpenLoop
 from qualify.errors import QualifyError
@@ -55,7 +56,7 @@ from qualify.sinks.parquet import (
     write_run_signals,
 )
 from qualify.sinks.recording import RecordingOptions, application_id, write_run_recording
-from qualify.sinks.report import CHART_COLUMNS, render_run_page
+from qualify.sinks.report import CHART_COLUMNS, compared_signals, render_run_page
 
 RESULT_FILE = "result.json"
 SPEC_FILE = "spec.json"
@@ -129,7 +130,9 @@ def build(data: dict[str, Any]) -> tuple[Rig, Any, Scenario, SimOptions, RunCont
 def judge(
     data: dict[str, Any], signals: pd.DataFrame, baseline: pd.DataFrame | None, context: RunContext
 ) -> list[dict[str, Any]]:
-    """Evaluate the specification's criteria on a run's signals."""
+    """Evaluate the specification's criteria on a run's signals (``baseline``: the
+    uncompensated loading motor's, for surplus suppression; a baseline criterion's accepted
+    baseline is its own, :mod:`qualify.baselines`)."""
     results = []
     for criterion in data["criteria"]:
         ctx = context
@@ -138,6 +141,13 @@ def judge(
             w = window(baseline, criterion["start_s"], criterion["end_s"])
             peak = surplus_peak_Nm(w, replace(context, reading=reading))
             ctx = replace(context, baseline_surplus_peak_Nm=peak)
+        accepted = criterion.get("baseline")
+        if accepted is not None:
+            try:
+                ctx = replace(context, band=run_band(accepted))
+            except QualifyError as exc:
+                results.append({**not_evaluated([criterion], str(exc))[0], "baseline": accepted})
+                continue
         result = evaluate(
             criterion["id"],
             criterion["metric"],
@@ -148,7 +158,7 @@ def judge(
             ctx,
             reading,
         )
-        results.append(result.as_dict())
+        results.append(result.as_dict() | ({"baseline": accepted} if accepted else {}))
     return results
 
 
@@ -249,6 +259,7 @@ def execute_run(
                 recording,
                 flight,
                 extra,
+                drawable_bands(record.get("criteria", [])),
             )
         except Exception as exc:  # the run's results stand; say why its recording is missing
             record["recording_error"] = f"{type(exc).__name__}: {exc}"
@@ -261,7 +272,8 @@ def execute_run(
     try:  # from the signals in memory: the page is the one `qualify report` renders
         charted = None
         if signals is not None:  # the charted columns at the storage rate (not the whole table)
-            columns = {name: signals[name].to_numpy() for name in CHART_COLUMNS}
+            names = [*CHART_COLUMNS, *compared_signals(record, signals.columns)]
+            columns = {name: signals[name].to_numpy() for name in names}
             columns.update(flight or {})
             charted = pd.DataFrame({name: v[::stored_every] for name, v in columns.items()})
         render_run_page(directory.parent.parent, campaign, record, charted)

@@ -13,6 +13,8 @@ One recording per run (recording id = run id, application id per campaign):
                         those the run has (docs/outputs.md), one entity each (their scales differ)
     /profile/<name>     a recorded profile's extra channels (columns.extra), as in its file
     /limits/{torque,actuator}/<criterion>       the limit of absolute-unit criteria, +-
+    /baseline/<criterion>   a baseline criterion's band: the run's signal, the baseline's,
+                            the band's lower and upper edge, at the baseline's samples
     /criteria                                   a text log entry at each criterion's worst time
     /meta/{run,specification}                   static documents
 
@@ -43,6 +45,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 import rerun_bindings
 
+from qualify.evaluate.baseline import BaselineBand
 from qualify.evaluate.criteria import PASS
 from qualify.io.files import atomic_path
 from qualify.jit import jit
@@ -350,11 +353,13 @@ def write_run_recording(
     options: RecordingOptions,
     flight: dict[str, np.ndarray] | None = None,
     extra: dict[str, np.ndarray] | None = None,
+    bands: dict[str, BaselineBand] | None = None,
 ) -> None:
     """Write one run's recording to ``path`` (atomically: a temporary file, then a rename).
 
     ``flight`` holds the run's flight-condition series (NaN where it has none), ``extra``
-    its recorded profile's extra channels, both on the signals' rows.
+    its recorded profile's extra channels, both on the signals' rows; ``bands`` the bands
+    of its baseline criteria, by criterion id.
 
     The file holds the run's data only; its layout is the campaign's blueprint
     file (:func:`write_blueprint`), which the viewer applies to every recording
@@ -366,6 +371,9 @@ def write_run_recording(
             rerun_bindings.save(path=str(tmp), default_blueprint=None, recording=rec.to_native())
             series = {**(flight or {}), **{f"extra:{k}": v for k, v in (extra or {}).items()}}
             _log_contents(rec, record, spec, signals, control_rate_Hz, options, series)
+            if signals is not None:
+                for cid, band in (bands or {}).items():
+                    _log_band(rec, cid, band, signals, options)
         # The SDK keeps a dropped stream (two threads and its buffers, ~4 MB a run
         # here) until asked to clean up, and cleans up only streams nobody
         # references; a worker writes thousands of recordings. A worker forked from
@@ -468,6 +476,27 @@ def _log_contents(
             f"(limit {c['limit']:.4g}) {c['verdict']}"
         )
         rec.log("/criteria", rr.TextLog(text, level=level))
+
+
+def _log_band(
+    rec: rr.RecordingStream,
+    criterion: str,
+    band: BaselineBand,
+    signals: pd.DataFrame,
+    options: RecordingOptions,
+) -> None:
+    """A baseline criterion's band as ``/baseline/<criterion>``, min/max decimated."""
+    if band.time_s.size < 2 or band.signal not in signals.columns:
+        return
+    run = np.interp(band.time_s, signals.time_s.to_numpy(), signals[band.signal].to_numpy())
+    table = np.ascontiguousarray(np.vstack([run, band.baseline, band.lower, band.upper]))
+    names = ("run", "baseline", "lower", "upper")
+    series = tuple(LoggedSeries(f"{band.signal} {name}", name) for name in names)
+    rate_Hz = 1.0 / float(band.time_s[1] - band.time_s[0])
+    t_ns = np.round(band.time_s * 1e9).astype(np.int64)
+    bucket = max(1, round(2 * rate_Hz / options.rate_Hz))
+    rows = {name: i for i, name in enumerate(names)}
+    _send(rec, f"/baseline/{criterion}", series, table, rows, t_ns, bucket)
 
 
 def _log_limits(rec: rr.RecordingStream, spec: dict[str, Any], signals: pd.DataFrame) -> None:

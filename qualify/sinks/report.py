@@ -28,6 +28,7 @@ import pandas as pd
 import pyarrow.parquet as pq
 
 from qualify import __version__
+from qualify.baselines import drawable_bands
 from qualify.evaluate.criteria import ERROR, FAIL, PASS
 from qualify.evaluate.metrics import METRICS
 from qualify.io.files import atomic_write, read_json, sha256_of, verified_run_file
@@ -149,6 +150,41 @@ def flight_charts(signals: pd.DataFrame) -> list[Chart]:
     return charts
 
 
+def compared_signals(record: dict[str, Any], columns: Any) -> list[str]:
+    """The signals a run's baseline criteria compare, among ``columns`` (charted with their
+    bands)."""
+    names = [c["baseline"]["signal"] for c in record.get("criteria", []) if c.get("baseline")]
+    return [name for name in dict.fromkeys(names) if name in columns]
+
+
+def baseline_charts(signals: pd.DataFrame, criteria: list[dict[str, Any]]) -> list[Chart]:
+    """A chart for each baseline criterion whose band can be drawn: the run's signal, the
+    baseline's and the band's edges."""
+    charts = []
+    for cid, band in drawable_bands(criteria).items():
+        if band.signal not in signals.columns or band.time_s.size == 0:
+            continue
+        criterion = next(c for c in criteria if c["id"] == cid)
+        accepted = criterion["baseline"]
+        unit = criterion.get("unit", "")
+        worst = [(criterion["time_s"], f"{cid} worst")] if criterion.get("time_s") else []
+        charts.append(
+            Chart(
+                f"{cid}: {band.signal} against baseline {Path(accepted['folder']).name}",
+                "time [s]",
+                f"{band.signal} [{unit}]",
+                [
+                    Series(signals["time_s"].to_numpy(), signals[band.signal].to_numpy(), "run"),
+                    Series(band.time_s, band.baseline, "baseline", dashed=True),
+                    Series(band.time_s, band.lower, "band: lower edge", color="#999999"),
+                    Series(band.time_s, band.upper, "band: upper edge", color="#999999"),
+                ],
+                vlines=worst,
+            )
+        )
+    return charts
+
+
 def run_charts(signals: pd.DataFrame, record: dict[str, Any], spec: dict[str, Any]) -> list[str]:
     """The run page's plots: torque, torque error with limits, position, position error, effort,
     and the flight conditions the run has."""
@@ -206,6 +242,7 @@ def run_charts(signals: pd.DataFrame, record: dict[str, Any], spec: dict[str, An
         ),
         Chart("Controller effort", "time [s]", "u [V]", [Series(t, column["u_V"], "u")]),
         *flight_charts(signals),
+        *baseline_charts(signals, criteria),
     ]
     return [render(chart) for chart in charts]
 
@@ -225,7 +262,8 @@ def render_run_page(
     if stored is not None:
         present = set(pq.read_schema(stored).names)
         flown = [c for c, *_ in FLIGHT_CHARTS if c in present]  # files of format 2 have none
-        signals = pd.read_parquet(stored, columns=[*CHART_COLUMNS, *flown])
+        compared = compared_signals(record, present)
+        signals = pd.read_parquet(stored, columns=[*CHART_COLUMNS, *flown, *compared])
     charts = [] if signals is None else run_charts(signals, record, spec)
     criteria = [
         {
