@@ -151,10 +151,10 @@ def flight_charts(signals: pd.DataFrame) -> list[Chart]:
 
 
 def compared_signals(record: dict[str, Any], columns: Any) -> list[str]:
-    """The signals a run's baseline criteria compare, among ``columns`` (charted with their
-    bands)."""
+    """The signals a run's baseline criteria compare, among ``columns``, that are not charted
+    anyway (:data:`CHART_COLUMNS`): read to chart them with their bands."""
     names = [c["baseline"]["signal"] for c in record.get("criteria", []) if c.get("baseline")]
-    return [name for name in dict.fromkeys(names) if name in columns]
+    return [n for n in dict.fromkeys(names) if n in columns and n not in CHART_COLUMNS]
 
 
 def baseline_charts(signals: pd.DataFrame, criteria: list[dict[str, Any]]) -> list[Chart]:
