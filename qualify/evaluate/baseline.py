@@ -30,8 +30,7 @@ TIME_EPS_S = 1e-9  # sample times closer than this are one time (far below any s
 def signal_unit(signal: str) -> str | None:
     """The unit a signal column's name ends in (``torque_meas_Nm``: Nm), among the units a
     baseline criterion compares; None for a name without one (a flag, the Mach number)."""
-    endings = [u for u in BASELINE_UNITS if signal.endswith(f"_{u}")]
-    return max(endings, key=len, default=None)  # omega_a_rad_s: rad_s, not a shorter one
+    return next((u for u in BASELINE_UNITS if signal.endswith(f"_{u}")), None)
 
 
 def baseline_metric(unit: str) -> str:
@@ -100,8 +99,8 @@ def band(
     tolerance = np.maximum(abs_tol, rel_tol * np.abs(values))
     upper, lower = values + tolerance, values - tolerance
     if time_tol_s > 0.0:
-        starts = np.searchsorted(time_s, time_s - time_tol_s - TIME_EPS_S, side="left")
-        stops = np.searchsorted(time_s, time_s + time_tol_s + TIME_EPS_S, side="right")
+        starts = np.searchsorted(time_s, time_s - time_tol_s - TIME_EPS_S)
+        stops = np.searchsorted(time_s, time_s + time_tol_s + TIME_EPS_S)
         upper = _over_windows(np.maximum, upper, starts, stops)
         lower = _over_windows(np.minimum, lower, starts, stops)
     return BaselineBand(signal, time_s, values, lower, upper)
@@ -112,6 +111,8 @@ def _over_windows(
 ) -> np.ndarray:
     """``reduce`` over ``values[starts[i]:stops[i]]`` for each i (every window holds at
     least its own sample): reduceat over the interleaved bounds, the odd ones discarded."""
-    padded = np.append(values, values[-1])  # a stop may be len(values): reduceat needs < len
+    # a stop may be len(values), and reduceat takes indices below its array's length: one
+    # more value, never in a window (a window that reached it would be nan)
+    padded = np.append(values, np.nan)
     bounds = np.column_stack([starts, stops]).ravel()
     return reduce.reduceat(padded, bounds)[::2]
