@@ -357,3 +357,45 @@ def test_accept_copies_records_and_refuses_what_is_no_finished_campaign(
         lambda f: (f / "runs" / "nominal" / "signals.parquet").unlink(),
         "not the file results.json lists: the folder is unfinished",
     )
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (
+            ("baseline: {folder", "metric: torque_max_Nm, baseline: {folder"),
+            "criteria[1]: metric: a baseline criterion judges its signal's worst excess",
+        ),
+        (
+            ("signal: torque_meas_Nm", "signal: mach"),
+            "criteria[1].baseline.signal: expected a signal whose name ends in its unit",
+        ),
+        (
+            ("abs_tol: 0.01 Nm", "abs_tol: 0.01 deg"),
+            "criteria[1].baseline.abs_tol: expected a torque in Nm, got '0.01 deg' (an angle)",
+        ),
+        (
+            ("metric: torque_max_Nm, limit: 5 Nm", "metric: baseline_excess_Nm, limit: 0"),
+            "criteria[0]: metric: baseline_excess_Nm is a baseline criterion's value",
+        ),
+    ],
+    ids=["metric-and-baseline", "signal-without-unit", "tolerance-unit", "baseline-metric"],
+)
+def test_malformed_baseline_criteria_exit_2_and_the_json_schema_refuses_them(
+    pairs, tmp_path: Path, capsys, edit, message
+) -> None:
+    import jsonschema
+    import yaml
+
+    text = _campaign(tmp_path, "c", str(pairs["baseline"])).read_text()
+    assert edit[0] in text
+    campaign = tmp_path / "bad.yaml"
+    campaign.write_text(text.replace(edit[0], edit[1], 1))
+    capsys.readouterr()
+    assert main(["validate", str(campaign)]) == 2
+    err = capsys.readouterr().err
+    assert message in err and len(err.strip().splitlines()) == 1, err
+    schema = json.loads((Path(__file__).parent.parent / "schema/campaign.schema.json").read_text())
+    validator = jsonschema.Draft202012Validator(schema)
+    assert not validator.is_valid(yaml.safe_load(campaign.read_text()))
+    assert validator.is_valid(yaml.safe_load(text))  # the campaign as written is valid

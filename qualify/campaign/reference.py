@@ -31,7 +31,9 @@ paths and their values (`rig.set`, matrix axes, dispersions), cross-field
 rules inside a section (a uniform dispersion's `high` above `low`, waypoint
 times increasing, a fuzzy input's `maximum` above `minimum`, the storage rate
 dividing the control rate ...), every file a campaign names and what it
-holds, and what the campaign costs.
+holds (a baseline criterion's folder: an accepted baseline whose results.json
+still has the SHA-256 it was accepted with, docs/baselines.md), and what the
+campaign costs.
 """
 
 
@@ -95,7 +97,8 @@ and a criterion that judges no run, are errors naming the criterion's line.
 ## Files, paths and trust
 
 Every file a campaign names (`rig.from`, a recorded profile's `file`, a
-hinge-moment table's `file`, and file paths given as matrix values) is read
+hinge-moment table's `file`, a baseline criterion's `folder`, and file paths given
+as matrix values) is read
 relative to the folder of the campaign file that names it, whatever the
 current directory. Absolute paths, `../` and symbolic links are allowed:
 **a campaign is a trusted input, like code**: it chooses which files

@@ -244,7 +244,9 @@ class BaselineSpec(StrictModel):
         json_schema_extra=lambda schema: schema.update(_quantity(UNITS)),
     )
     rel_tol_pct: NonNegative = Field(
-        0.0, description="Relative tolerance in % of |baseline|; the band is the larger one."
+        0.0,
+        description="Relative tolerance in % of the baseline's magnitude at each sample; the "
+        "band takes the larger of the two tolerances.",
     )
     time_tol_s: NonNegative = Field(
         0.0,
@@ -291,16 +293,13 @@ def _criterion_rules(schema: dict[str, Any]) -> None:
     reading: ``CriterionSpec._baseline_sets_metric_and_limit``)."""
     _limit_in_the_metric_unit(schema)
     schema["required"] = ["id"]
-    schema["oneOf"] = [
-        {"required": ["metric", "limit"], "properties": {"baseline": NULL}},
+    schema["allOf"].append(
         {
-            "required": ["baseline"],
-            "properties": {
-                "baseline": {"type": "object"},
-                **dict.fromkeys(_NOT_WITH_BASELINE, False),
-            },
-        },
-    ]
+            "if": given_in_json("baseline", {"type": "object"}),
+            "then": {"properties": dict.fromkeys(_NOT_WITH_BASELINE, False)},
+            "else": {"required": ["metric", "limit"]},
+        }
+    )
 
 
 _NOT_WITH_BASELINE = ("metric", "limit", "reading")
@@ -315,11 +314,13 @@ class CriterionSpec(StrictModel):
     id: Identifier = Field(description="Criterion id, unique in the campaign (e.g. TT-1).")
     requirement: str = Field("", description="Reference to the requirement it verifies.")
     metric: MetricName = Field(
-        description="What is measured; see the metric table (not with `baseline`)."
+        description="What is measured; see the metric table. Required, unless `baseline` "
+        "is given (then left out)."
     )
     limit: float | str = Field(
         description="Limit in the metric's unit: a number, or a string with a unit of the "
-        f"same kind (`2 Nm`, `0.5 deg`, `1 %`; units: {', '.join(UNITS)}).",
+        f"same kind (`2 Nm`, `0.5 deg`, `1 %`; units: {', '.join(UNITS)}). Required, unless "
+        "`baseline` is given (then left out).",
         json_schema_extra=lambda schema: schema.update(_quantity(UNITS)),
     )
     baseline: BaselineSpec | None = Field(

@@ -15,6 +15,7 @@ import pytest
 from qualify.evaluate.baseline import BaselineBand, band, baseline_metric, signal_unit
 from qualify.evaluate.criteria import ERROR, FAIL, PASS, evaluate
 from qualify.evaluate.metrics import BASELINE_UNITS, METRICS, EvaluationError, RunContext
+from qualify.run.judge import definition
 
 DT = 0.001
 
@@ -159,3 +160,30 @@ def test_a_baseline_criterion_passes_at_zero_excess_and_fails_beyond() -> None:
     judged = evaluate("BL", metric, 0.0, 0.0, None, _run(t, x), RunContext())
     assert (judged.verdict, judged.value) == (ERROR, None)
     assert judged.message == "a baseline criterion is judged against its baseline's band"
+
+
+def test_judge_does_not_count_a_baseline_as_what_defines_the_runs() -> None:
+    """A baseline is judged against, not simulated from: adding, changing or dropping one
+    leaves the definition `qualify judge` compares unchanged; any other input file does not."""
+    document = {
+        "campaign": {"name": "c", "unit_under_test": {}},
+        "configuration": {"rig": {}},
+        "provenance": {"seed": 1},
+        "inputs": [
+            {"role": "campaign", "path": "/c.yaml", "sha256": "1"},
+            {"role": "rig", "path": "/rig.yaml", "sha256": "2"},
+        ],
+    }
+    judged = {
+        **document,
+        "inputs": [
+            *document["inputs"],
+            {"role": "baseline", "path": "/bl/results.json", "sha256": "3"},
+        ],
+    }
+    assert definition(judged) == definition(document)
+    assert definition(document)["input files"] == {"/rig.yaml": "2"}
+    profile = {"role": "profile", "path": "/log.csv", "sha256": "4"}
+    assert definition({**document, "inputs": [*document["inputs"], profile]}) != definition(
+        document
+    )
