@@ -17,6 +17,7 @@ from pathlib import Path
 
 from qualify.campaign.loader import CampaignError, LoadedCampaign
 from qualify.campaign.matrix import count_runs
+from qualify.measured.files import log_files
 
 WORKER_BASE_BYTES = 350e6  # a worker process with the compiled kernel loaded
 BYTES_PER_STEP = 320.0  # peak memory per control period of one run (signals and copies)
@@ -87,7 +88,8 @@ def estimate(loaded: LoadedCampaign) -> Cost:
     """The campaign's runs counted without expanding them, and what they will need."""
     c = loaded.campaign
     runs = count_runs(c)
-    duration = _longest_duration(loaded)
+    logs = sum(len(log_files(loaded, name, spec)) for name, spec in c.measured.items())
+    duration = _longest_duration(loaded) if runs else 0.0
     rate = c.simulation.control_rate_Hz
     if not duration * rate <= MAX_STEPS:  # also inf and nan
         field = "simulation.duration_s" if c.simulation.duration_s is not None else "profiles"
@@ -106,13 +108,14 @@ def estimate(loaded: LoadedCampaign) -> Cost:
         + logged_rows * COLUMNS * RECORDED_BYTES_PER_VALUE
         + PAGE_BYTES
     )
-    return Cost(
-        runs=runs,
+    return Cost(  # a measured run counts as storing and rendering (its log's length unread)
+        runs=runs + logs,
         simulated_s=runs * duration * baseline,
         steps_per_run=steps,
         worker_bytes=WORKER_BASE_BYTES + steps * BYTES_PER_STEP,
-        disk_bytes=runs * per_run_disk,
-        cpu_s=runs * (steps * substeps * SECONDS_PER_STEP * baseline + SECONDS_PER_RUN),
+        disk_bytes=runs * per_run_disk + logs * PAGE_BYTES,
+        cpu_s=runs * (steps * substeps * SECONDS_PER_STEP * baseline + SECONDS_PER_RUN)
+        + logs * SECONDS_PER_RUN,
     )
 
 

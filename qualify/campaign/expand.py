@@ -72,8 +72,10 @@ class RunSpec:
 
 
 def _role_files(data: dict[str, Any]) -> list[tuple[str, str]]:
-    """The files a run's specification reads, each with its role (profile, table)."""
+    """The files a run's specification reads, each with its role (profile, table, log)."""
     files = []
+    if data.get("measured"):
+        files.append((data["measured"]["file"], "log"))
     if data.get("profile") and data["profile"].get("type") == "recorded":
         files.append((data["profile"]["file"], "profile"))
     coefficients = (data.get("load") or {}).get("coefficients") or {}
@@ -83,19 +85,19 @@ def _role_files(data: dict[str, Any]) -> list[tuple[str, str]]:
 
 
 def input_files(data: dict[str, Any]) -> list[str]:
-    """The files a run's specification reads (recorded profile, hinge-moment table)."""
+    """The files a run's specification reads (recorded profile, hinge-moment table, log)."""
     return [file for file, _ in _role_files(data)]
 
 
 def campaign_inputs(loaded: LoadedCampaign, specs: list[RunSpec]) -> list[dict[str, Any]]:
     """Every file the campaign's runs are made from: the campaign, its rig file and each
-    profile and table file, with role, size and SHA-256 (sorted by role, then path)."""
+    profile, table and log file, with role, size and SHA-256 (sorted by role, then path)."""
     named = {(str(loaded.path.resolve()), "campaign")}
     if loaded.campaign.rig.from_file is not None:
         named.add((str(loaded.campaign.rig.from_file), "rig"))
     for spec in specs:
         named.update(_role_files(spec.data))
-    order = {"campaign": 0, "rig": 1, "profile": 2, "table": 3}
+    order = {"campaign": 0, "rig": 1, "profile": 2, "table": 3, "log": 4}
     return [
         {"role": role, "path": path, **file_entry(Path(path))}
         for path, role in sorted(named, key=lambda item: (order[item[1]], item[0]))
@@ -374,7 +376,7 @@ def expand(loaded: LoadedCampaign) -> list[RunSpec]:
     used: set[int] = set()  # the criteria that judge some run
     specs: list[RunSpec] = []
     point = 0
-    for selection in selections(c):
+    for selection in selections(c) if c.simulates else ():
         data = json.loads(json.dumps(base))
         parameters: dict[str, Any] = {}
         labels: list[str] = []
@@ -435,6 +437,13 @@ def expand(loaded: LoadedCampaign) -> list[RunSpec]:
                     )
                 )
             point += 1
+    if c.measured:
+        from qualify.measured.run import measured_runs  # it builds on this module
+
+        for spec in measured_runs(loaded, base, len(specs)):
+            specs.append(spec)
+            judging = {k["id"] for k in spec.data["criteria"]}
+            used.update(i for i, k in enumerate(c.criteria) if k.id in judging)
     for field, paths in (
         ("matrix", [p for p, _ in axes]),
         ("monte_carlo.dispersions", dispersions),

@@ -84,7 +84,10 @@ def parameter_axes(campaign: Campaign) -> list[tuple[str, list[Any]]]:
 
 
 def count_runs(campaign: Campaign) -> int:
-    """How many runs the campaign expands to, counted without expanding them."""
+    """How many simulated runs the campaign expands to, counted without expanding them (its
+    measured runs are one a log file)."""
+    if not campaign.simulates:
+        return 0
     axes = parameter_axes(campaign)
     points = sum(
         math.prod(len(values) for path, values in axes if reaches(campaign, path, selection))

@@ -29,6 +29,7 @@ from qualify.evaluate.metrics import METRICS
 from qualify.fields import Finite, NonNegative, Positive, StrictModel, given_in_json
 from qualify.io.tables import cell_text
 from qualify.loads import HingeMomentLoad, ProportionalLoad
+from qualify.measured.spec import MeasuredSpec
 from qualify.profiles import (
     ChirpProfile,
     ManoeuvreProfile,
@@ -244,8 +245,9 @@ class CriterionSpec(StrictModel):
     applies_to: dict[str, Any] = Field(
         default_factory=dict,
         description="Judge only the runs of these matrix choices (every run by default): each "
-        "key a selector axis (`profile`, `load`, `controller`) or a parameter axis of the "
-        "matrix, its value one choice or a list of them, e.g. `{load: torque_reference}`, "
+        "key a selector axis (`profile`, `load`, `controller`), a parameter axis of the "
+        "matrix or `measured` (names of logs), its value one choice or a list of them, e.g. "
+        "`{load: torque_reference}`, "
         "`{controller: [afsmc, smc]}`. A run is judged when it matches every key.",
     )
     min_yield_pct: Annotated[float, Field(gt=0.0, le=100.0)] | None = Field(
@@ -389,6 +391,7 @@ def _campaign_rules(schema: dict[str, Any]) -> None:
     matrix that exist, parameter paths and values, files) only ``qualify validate`` checks."""
     double_ten = [name for name in METRICS if name.startswith("double_ten")]
     has_profiles = given_in_json("profiles", NON_EMPTY_MAPPING)
+    has_logs = given_in_json("measured", NON_EMPTY_MAPPING)
 
     def some_criterion(schema: dict[str, Any]) -> dict[str, Any]:
         return given_in_json("criteria", {"type": "array", "contains": schema})
@@ -398,17 +401,13 @@ def _campaign_rules(schema: dict[str, Any]) -> None:
             "if": given_in_json("torque_reference", {"type": "object"}),
             "then": {"properties": {"loads": {"properties": {LOAD_REFERENCE: False}}}},
         },
+        {"if": given_in_json("loads", NON_EMPTY_MAPPING), "then": has_profiles},
         {
-            "if": {
-                "anyOf": [
-                    given_in_json("loads", NON_EMPTY_MAPPING),
-                    {"not": given_in_json("actuator", {"const": "locked"})},
-                ]
-            },
-            "then": has_profiles,
+            "if": {"not": given_in_json("actuator", {"const": "locked"})},
+            "then": {"anyOf": [has_profiles, has_logs]},
         },
         {
-            "if": {"not": has_profiles},
+            "if": {"not": {"anyOf": [has_profiles, has_logs]}},
             "then": given_in_json("simulation", given_in_json("duration_s", {"type": "number"})),
         },
         {
@@ -491,6 +490,17 @@ class Campaign(StrictModel):
     monte_carlo: MonteCarloSpec | None = Field(
         None, description="Monte Carlo draws per matrix point, with parameter dispersions."
     )
+    measured: dict[Identifier, MeasuredSpec] = Field(
+        default_factory=dict,
+        description="Named rig logs judged as runs (each file a run, after the matrix's); "
+        "a campaign with logs and no profiles has only these runs (docs/measured.md).",
+        json_schema_extra=NAMES_ONLY,
+    )
+
+    @property
+    def simulates(self) -> bool:
+        """Whether the campaign has simulated runs: a campaign of logs alone has none."""
+        return not self.measured or bool(self.profiles)
 
     @model_validator(mode="after")
     def _consistent(self) -> Campaign:
@@ -503,7 +513,7 @@ class Campaign(StrictModel):
                 "loads: a load is calculated from the actuator's angle, which follows a "
                 "profile: give at least one profile"
             )
-        if self.actuator != "locked" and not self.profiles:
+        if self.actuator != "locked" and not self.profiles and not self.measured:
             raise ValueError(
                 f"actuator: the {self.actuator} actuator follows a profile: give at least one "
                 "profile (or actuator: locked)"
@@ -573,7 +583,15 @@ class Campaign(StrictModel):
         among that axis's choices."""
         for key, wanted in selection.items():
             values = wanted if isinstance(wanted, list) else [wanted]
-            if key in SELECTOR_AXES:
+            if key == "measured":
+                for name in values:
+                    if name not in self.measured:
+                        known = ", ".join(self.measured) or "none"
+                        raise ValueError(
+                            f"{where}.measured: no measured logs named {cell_text(name)}"
+                            f"{did_you_mean(str(name), self.measured)} (defined: {known})"
+                        )
+            elif key in SELECTOR_AXES:
                 for name in values:
                     if not isinstance(name, str):
                         raise ValueError(f"{where}.{key}: expected names, got {cell_text(name)}")
@@ -587,6 +605,7 @@ class Campaign(StrictModel):
                         )
             else:
                 axes = [*SELECTOR_AXES, *(k for k in self.matrix if k not in SELECTOR_AXES)]
+                axes += ["measured"] if self.measured else []
                 raise ValueError(
                     f"{where}: no axis {key!r}{did_you_mean(key, axes)}; expected one of "
                     f"{', '.join(axes)}"

@@ -33,6 +33,7 @@ from qualify.evaluate.criteria import (
 from qualify.evaluate.metrics import RunContext, surplus_peak_Nm
 from qualify.io.files import file_entry, write_json
 from qualify.loads.flight import flight_series, flight_sources
+from qualify.measured.run import MODEL_FILE, MODEL_OVERLAYS, judge_measured, read_measured
 from qualify.profiles import RecordedProfile
 from qualify.rig import Rig
 from qualify.rig.analysis import (
@@ -66,6 +67,7 @@ RUN_FILES = (
     CONTROLLER_FILE,
     PROFILE_FILE,
     BASELINE_FILE,
+    MODEL_FILE,
     RECORDING_FILE,
 )
 
@@ -130,6 +132,8 @@ def judge(
     data: dict[str, Any], signals: pd.DataFrame, baseline: pd.DataFrame | None, context: RunContext
 ) -> list[dict[str, Any]]:
     """Evaluate the specification's criteria on a run's signals."""
+    if data.get("measured"):  # only the signals its log gives
+        return [judge_measured(criterion, signals, context) for criterion in data["criteria"]]
     results = []
     for criterion in data["criteria"]:
         ctx = context
@@ -182,6 +186,8 @@ def execute_run(
     signals = None
     flight: dict[str, np.ndarray] | None = None
     extra: dict[str, np.ndarray] = {}
+    model: pd.DataFrame | None = None  # a measured run's model check
+    overlay: dict[str, np.ndarray] = {}  # its model signals, shown over the log's
     stored_every = 1
     record = record_header(spec)
     try:
@@ -195,18 +201,29 @@ def execute_run(
             }
         finally:
             write_json(directory / SPEC_FILE, document, durable=False)
-        result = simulate(rig, controller, scenario, options)
-        signals = result.signals
-        flight = flight_series(
-            scenario.profile,
-            scenario.load,
-            signals.time_s.to_numpy(),
-            signals.theta_a_meas_rad.to_numpy(),
-        )
+        if data.get("measured"):  # a rig log, not a simulation (qualify/measured/)
+            record["measured"] = {
+                "name": data["measured"]["name"],
+                "file": data["measured"]["file"],
+            }
+            signals, flight, measured, model = read_measured(data, rig, controller, options)
+            record["measured"].update(measured)
+            substeps = None
+        else:
+            result = simulate(rig, controller, scenario, options)
+            signals, substeps = result.signals, result.substeps
+            flight = flight_series(
+                scenario.profile,
+                scenario.load,
+                signals.time_s.to_numpy(),
+                signals.theta_a_meas_rad.to_numpy(),
+            )
         if isinstance(scenario.profile, RecordedProfile):  # columns.extra, resampled
             extra = scenario.profile.extra(signals.time_s.to_numpy())
         baseline = None
-        if any(c["metric"] == "surplus_suppression_pct" for c in data["criteria"]):
+        if not data.get("measured") and any(
+            c["metric"] == "surplus_suppression_pct" for c in data["criteria"]
+        ):
             baseline = simulate(rig, OpenLoop(), scenario, options).signals
         timing["simulate_s"] = time.perf_counter() - start
         criteria = judge(data, signals, baseline, context)
@@ -222,12 +239,19 @@ def execute_run(
         if extra:
             t = signals.time_s.to_numpy()
             write_profile_channels(directory, t, extra, campaign, spec, stored_every)
+        if model is not None:
+            write_parquet(
+                directory / MODEL_FILE,
+                model,
+                file_metadata("model", campaign, spec, list(model.columns), rate),
+            )
+            overlay = {f"model_{c}": model[c].to_numpy() for c in MODEL_OVERLAYS}
         timing["store_s"] = time.perf_counter() - stored
         record.update(
             verdict=worst_verdict([c["verdict"] for c in criteria]),
             criteria=criteria,
             error=None,
-            substeps=result.substeps,
+            substeps=substeps,
             frequency_response=frequency_response(data["criteria"], signals, context),
         )
     except QualifyError as exc:
@@ -244,7 +268,7 @@ def execute_run(
                 application_id(campaign),
                 record,
                 spec["data"],
-                signals,
+                signals.assign(**overlay) if overlay else signals,
                 spec["data"]["simulation"]["control_rate_Hz"],
                 recording,
                 flight,
@@ -263,6 +287,7 @@ def execute_run(
         if signals is not None:  # the charted columns at the storage rate (not the whole table)
             columns = {name: signals[name].to_numpy() for name in CHART_COLUMNS}
             columns.update(flight or {})
+            columns.update(overlay)
             charted = pd.DataFrame({name: v[::stored_every] for name, v in columns.items()})
         render_run_page(directory.parent.parent, campaign, record, charted)
     except Exception as exc:  # the run's results stand; `qualify report` can render it again

@@ -1,0 +1,1 @@
+"""Measured rig logs qualified like simulated runs, and the rig model checked against them."""
