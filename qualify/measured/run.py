@@ -32,8 +32,6 @@ from qualify.sim import SimOptions
 from qualify.sim.signals import SIGNALS
 from qualify.validation import did_you_mean
 
-MODEL_FILE = "model.parquet"  # the model check's simulated signals
-MODEL_OVERLAYS = ("torque_meas_Nm", "theta_a_meas_rad")  # shown over the log's as model_<name>
 MEASURED_STREAM = 2**32  # seeds of measured runs: SeedSequence([seed, MEASURED_STREAM, k])
 _DESCRIPTIONS = dict(SIGNALS)
 

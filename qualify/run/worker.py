@@ -33,7 +33,8 @@ from qualify.evaluate.criteria import (
 from qualify.evaluate.metrics import RunContext, surplus_peak_Nm
 from qualify.io.files import file_entry, write_json
 from qualify.loads.flight import flight_series, flight_sources
-from qualify.measured.run import MODEL_FILE, MODEL_OVERLAYS, judge_measured, read_measured
+from qualify.measured.report import MODEL_FILE, MODEL_OVERLAYS
+from qualify.measured.run import judge_measured, read_measured
 from qualify.profiles import RecordedProfile
 from qualify.rig import Rig
 from qualify.rig.analysis import (

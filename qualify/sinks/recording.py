@@ -2,8 +2,8 @@
 
 One recording per run (recording id = run id, application id per campaign):
 
-    /torque             T_r, T_L, T_L measured [Nm]     /torque/error     true and measured [Nm]
-    /actuator           theta_cmd, theta_a true and measured [deg]    /actuator/error   [deg]
+    /torque             T_r, T_L, T_L measured [Nm] (and a measured run's model) /torque/error [Nm]
+    /actuator           theta_cmd, theta_a true and measured [deg] (and model) /actuator/error
     /actuator/drive     omega_a [deg/s], i_a [A], v_a [V]
     /loading_motor      theta_m [deg], omega_m true and estimated [rad/s], i_q, i_d [A], v_q [V]
     /drive_limits       current limit in force, I^2 t RMS [A], current / voltage limited (0/1)
@@ -118,6 +118,15 @@ GROUPS: dict[str, tuple[LoggedSeries, ...]] = {
 }
 
 
+# A measured run's model check (qualify/measured/model.py): the model's readings over the log's.
+MODEL_SERIES = {
+    "/torque": LoggedSeries("T_L measured, model [Nm]", "model_torque_meas_Nm"),
+    "/actuator": LoggedSeries(
+        "theta_a measured, model [deg]", "model_theta_a_meas_rad", factor=DEG_PER_RAD
+    ),
+}
+
+
 # The flight conditions (qualify/loads/flight.py): logged when the run has them (not NaN).
 FLIGHT_GROUPS: dict[str, tuple[LoggedSeries, ...]] = {
     "/flight/mach": (LoggedSeries("Mach", "mach"),),
@@ -157,7 +166,11 @@ def logged_groups(columns: list[str]) -> dict[str, tuple[LoggedSeries, ...]]:
     diagnostics = tuple(
         LoggedSeries(c.removeprefix("ctrl_"), c) for c in columns if c.startswith("ctrl_")
     )
-    return {**GROUPS, "/controller": GROUPS["/controller"] + diagnostics}
+    groups = {**GROUPS, "/controller": GROUPS["/controller"] + diagnostics}
+    for entity, series in MODEL_SERIES.items():  # a measured run's model check, in its view
+        if series.column in columns:
+            groups[entity] += (series,)
+    return groups
 
 
 LIMIT_LINES = {  # metric -> (entity group, factor from the metric's unit to the unit shown)

@@ -31,6 +31,7 @@ from qualify import __version__
 from qualify.evaluate.criteria import ERROR, FAIL, PASS
 from qualify.evaluate.metrics import METRICS
 from qualify.io.files import atomic_write, read_json, sha256_of, verified_run_file
+from qualify.measured.report import MODEL_FILE, MODEL_OVERLAYS, measured_page
 from qualify.processes import map_in_workers
 from qualify.rig.params import Rig, idealisations
 from qualify.shipped import TEMPLATES
@@ -124,7 +125,16 @@ def _limit_band(criteria: list[dict], metrics: tuple[str, ...], end: float, scal
     return bands
 
 
-CHART_COLUMNS = ("time_s", "torque_ref_Nm", "torque_load_Nm", "theta_cmd_rad", "theta_a_rad", "u_V")
+CHART_COLUMNS = (
+    "time_s",
+    "torque_ref_Nm",
+    "torque_load_Nm",
+    "torque_meas_Nm",
+    "theta_cmd_rad",
+    "theta_a_rad",
+    "theta_a_meas_rad",
+    "u_V",
+)
 # the flight conditions, charted when the run has them (finite; runs stored before have none)
 FLIGHT_CHARTS = (  # column, title, axis label, factor from SI
     ("mach", "Flight: Mach number", "Mach", 1.0),
@@ -162,7 +172,16 @@ def run_charts(signals: pd.DataFrame, record: dict[str, Any], spec: dict[str, An
         for c in criteria
         if c.get("time_s") is not None and c["verdict"] != PASS
     ]
-    torque_error = column["torque_load_Nm"] - column["torque_ref_Nm"]
+    # a measured run has the rig's readings only, and its model check's beside them
+    measured = bool(record.get("measured"))
+    torque, angle = (
+        ("torque_meas_Nm", "theta_a_meas_rad") if measured else ("torque_load_Nm", "theta_a_rad")
+    )
+    label = " measured" if measured else ""
+    model = {
+        q: signals[f"model_{q}"].to_numpy() for q in (torque, angle) if f"model_{q}" in signals
+    }
+    torque_error = column[torque] - column["torque_ref_Nm"]
     peak = (float(np.max(np.abs(column["torque_ref_Nm"]))) if t.size else 0.0) or 1.0
     bands = _limit_band(criteria, ("torque_max_Nm", "surplus_peak_Nm"), end)
     bands += _limit_band(criteria, ("torque_max_pct",), end, peak / 100.0)
@@ -174,7 +193,8 @@ def run_charts(signals: pd.DataFrame, record: dict[str, Any], spec: dict[str, An
             "torque [Nm]",
             [
                 Series(t, column["torque_ref_Nm"], "T_r", dashed=True),
-                Series(t, column["torque_load_Nm"], "T_L"),
+                Series(t, column[torque], f"T_L{label}"),
+                *([Series(t, model[torque], "T_L model")] if torque in model else []),
             ],
             vlines=worst,
         ),
@@ -182,7 +202,7 @@ def run_charts(signals: pd.DataFrame, record: dict[str, Any], spec: dict[str, An
             "Torque error and its limits",
             "time [s]",
             "T_L - T_r [Nm]",
-            [Series(t, torque_error, "T_L - T_r")],
+            [Series(t, torque_error, f"T_L{label} - T_r")],
             bands=bands,
             vlines=worst,
         ),
@@ -192,7 +212,8 @@ def run_charts(signals: pd.DataFrame, record: dict[str, Any], spec: dict[str, An
             "angle [deg]",
             [
                 Series(t, column["theta_cmd_rad"] * deg, "theta_cmd", dashed=True),
-                Series(t, column["theta_a_rad"] * deg, "theta_a"),
+                Series(t, column[angle] * deg, f"theta_a{label}"),
+                *([Series(t, model[angle] * deg, "theta_a model")] if angle in model else []),
             ],
             vlines=worst,
         ),
@@ -200,7 +221,7 @@ def run_charts(signals: pd.DataFrame, record: dict[str, Any], spec: dict[str, An
             "Position error and its limits",
             "time [s]",
             "theta_a - theta_cmd [deg]",
-            [Series(t, (column["theta_a_rad"] - column["theta_cmd_rad"]) * deg, "error")],
+            [Series(t, (column[angle] - column["theta_cmd_rad"]) * deg, "error")],
             bands=_limit_band(criteria, ("position_max_deg",), end),
             vlines=worst,
         ),
@@ -226,6 +247,10 @@ def render_run_page(
         present = set(pq.read_schema(stored).names)
         flown = [c for c, *_ in FLIGHT_CHARTS if c in present]  # files of format 2 have none
         signals = pd.read_parquet(stored, columns=[*CHART_COLUMNS, *flown])
+        model = verified_run_file(run_dir, record, MODEL_FILE)
+        if model is not None:  # a measured run's model check, shown over its log
+            overlay = pd.read_parquet(model, columns=list(MODEL_OVERLAYS))
+            signals = signals.join(overlay.add_prefix("model_"))
     charts = [] if signals is None else run_charts(signals, record, spec)
     criteria = [
         {
@@ -251,6 +276,7 @@ def render_run_page(
             failed=[c for c in criteria if c["verdict"] == FAIL and c.get("time_s") is not None],
             charts=charts,
             parameters=parameters,
+            measured=measured_page(record.get("measured")),
             recording=(run_dir / RECORDING_FILE).is_file(),
             layout=layout_file(folder, campaign).is_file(),  # older outputs have none
             view_command=f"qualify view {folder} --run {record['id']}",
@@ -617,6 +643,8 @@ def render_campaign_page(folder: Path) -> Path:
         limits_as_simulated=provenance["simulated_under"]["campaign_sha256"]
         != provenance["campaign_sha256"],
         inputs=document["inputs"],
+        measured_runs=sum(bool(r.get("measured")) for r in runs),
+        log_files=[f for f in document["inputs"] if f["role"] == "log"],
         rig_source=_rig_source(document),
         counts=document["counts"],
         statistics=statistics,
