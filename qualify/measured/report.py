@@ -39,6 +39,7 @@ def measured_page(measured: dict[str, Any] | None) -> dict[str, Any] | None:
     ]
     return {
         **measured,
+        "warnings": measured.get("warnings", []),
         "channels_text": ", ".join(f"{q} ← {c}" for q, c in measured.get("channels", {}).items()),
         "model_checked": bool(check),
         "model_error": check.get("error"),
