@@ -1,4 +1,4 @@
-"""The files qualify ships: campaigns, rigs, profiles, tables, report templates, JSON Schema.
+"""The files qualify ships: campaigns, rigs, profiles, rig logs, tables, templates, JSON Schema.
 
 They live in the repository's top-level folders (``campaigns/``, ``rigs/`` ...);
 ``qualify/_data/<folder>`` is a symbolic link to each, and the wheel carries the

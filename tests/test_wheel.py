@@ -59,7 +59,7 @@ def installed(wheel: Path) -> Path:
 
 def test_the_wheel_carries_every_shipped_file(wheel: Path) -> None:
     inside = set(zipfile.ZipFile(wheel).namelist())
-    for folder in ("campaigns", "rigs", "profiles", "tables", "templates", "schema"):
+    for folder in ("campaigns", "rigs", "profiles", "logs", "tables", "templates", "schema"):
         files = sorted(p.name for p in (ROOT / folder).iterdir() if p.is_file())
         assert files and all(f"qualify/_data/{folder}/{name}" in inside for name in files)
 

@@ -14,7 +14,9 @@ def log_files(loaded: LoadedCampaign, name: str, spec: MeasuredSpec) -> list[Pat
     field = f"measured.{name}.file"
     base = loaded.path.resolve().parent
     pattern = spec.file if Path(spec.file).is_absolute() else str(base / spec.file)
-    files = sorted(Path(p) for p in glob.glob(pattern, recursive=True) if Path(p).is_file())
+    files = sorted(
+        Path(p).resolve() for p in glob.glob(pattern, recursive=True) if Path(p).is_file()
+    )
     if not files:
         raise CampaignError(
             f"{loaded.locate(field)}: {field}: no file matches {spec.file!r} (under {base})"
