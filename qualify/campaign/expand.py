@@ -75,8 +75,10 @@ class RunSpec:
 
 
 def _role_files(data: dict[str, Any]) -> list[tuple[str, str]]:
-    """The files a run's specification reads, each with its role (profile, table)."""
+    """The files a run's specification reads, each with its role (profile, table, log)."""
     files = []
+    if data.get("measured"):
+        files.append((data["measured"]["file"], "log"))
     if data.get("profile") and data["profile"].get("type") == "recorded":
         files.append((data["profile"]["file"], "profile"))
     coefficients = (data.get("load") or {}).get("coefficients") or {}
@@ -86,21 +88,21 @@ def _role_files(data: dict[str, Any]) -> list[tuple[str, str]]:
 
 
 def input_files(data: dict[str, Any]) -> list[str]:
-    """The files a run's specification reads (recorded profile, hinge-moment table)."""
+    """The files a run's specification reads (recorded profile, hinge-moment table, log)."""
     return [file for file, _ in _role_files(data)]
 
 
 def campaign_inputs(loaded: LoadedCampaign, specs: list[RunSpec]) -> list[dict[str, Any]]:
     """Every file the campaign's runs are made from or judged against: the campaign, its rig
-    file, each profile and table file and each baseline's results.json, with role, size and
-    SHA-256 (sorted by role, then path)."""
+    file, each profile, table and log file and each baseline's results.json, with role, size
+    and SHA-256 (sorted by role, then path)."""
     named = {(str(loaded.path.resolve()), "campaign")}
     if loaded.campaign.rig.from_file is not None:
         named.add((str(loaded.campaign.rig.from_file), "rig"))
     for spec in specs:
         named.update(_role_files(spec.data))
     named.update((str(folder / RESULTS_FILE), "baseline") for folder in loaded.baselines)
-    order = {"campaign": 0, "rig": 1, "profile": 2, "table": 3, "baseline": 4}
+    order = {"campaign": 0, "rig": 1, "profile": 2, "table": 3, "log": 4, "baseline": 5}
     return [
         {"role": role, "path": path, **file_entry(Path(path))}
         for path, role in sorted(named, key=lambda item: (order[item[1]], item[0]))
@@ -263,9 +265,10 @@ def _label(value: Any) -> str:
     return re.sub(r"[^A-Za-z0-9_.=-]+", "-", text)
 
 
-def _point_words(point_id: str) -> list[int]:
-    """The matrix point's part of its runs' seeds: four 32-bit words of its id's SHA-256."""
-    digest = hashlib.sha256(point_id.encode()).digest()
+def id_words(run_id: str) -> list[int]:
+    """A run's (or matrix point's) part of its seed: four 32-bit words of its id's SHA-256,
+    so a seed follows the run, not its position in the campaign."""
+    digest = hashlib.sha256(run_id.encode()).digest()
     return [int.from_bytes(digest[i : i + 4], "little") for i in range(0, 16, 4)]
 
 
@@ -395,7 +398,7 @@ def expand(loaded: LoadedCampaign) -> list[RunSpec]:
     reached: set[str] = set()
     used: set[int] = set()  # the criteria that judge some run
     specs: list[RunSpec] = []
-    for selection in selections(c):
+    for selection in selections(c) if c.simulates else ():
         data = json.loads(json.dumps(base))
         parameters: dict[str, Any] = {}
         labels: list[str] = []
@@ -428,7 +431,7 @@ def expand(loaded: LoadedCampaign) -> list[RunSpec]:
             _check_windows(loaded, point_data, judged, run_id)
             point_data["criteria"] = [k for _, k in judged]
             used.update(i for i, _ in judged)
-            point_words = _point_words(run_id)
+            point_words = id_words(run_id)
             draws = c.monte_carlo.runs if c.monte_carlo else 1
             for draw in range(draws):
                 run = json.loads(json.dumps(point_data))
@@ -457,6 +460,13 @@ def expand(loaded: LoadedCampaign) -> list[RunSpec]:
                         criteria_sha256=criteria_digest(run),
                     )
                 )
+    if c.measured:
+        from qualify.measured.run import measured_runs  # it builds on this module
+
+        for spec in measured_runs(loaded, base, len(specs)):
+            specs.append(spec)
+            judging = {k["id"] for k in spec.data["criteria"]}
+            used.update(i for i, k in enumerate(c.criteria) if k.id in judging)
     for field, paths in (
         ("matrix", [p for p, _ in axes]),
         ("monte_carlo.dispersions", dispersions),
