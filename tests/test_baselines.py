@@ -399,3 +399,83 @@ def test_malformed_baseline_criteria_exit_2_and_the_json_schema_refuses_them(
     validator = jsonschema.Draft202012Validator(schema)
     assert not validator.is_valid(YAML(typ="safe").load(campaign.read_text()))
     assert validator.is_valid(YAML(typ="safe").load(text))  # the campaign as written is valid
+
+
+# ----------------------------------------------------------------------------- measured runs
+
+ROOT = Path(__file__).resolve().parent.parent
+STEP_NM = 0.2  # added to the log's flange torque from 2 s on
+
+
+def _measured_campaign(folder: Path, log: Path, baseline: Path | None) -> Path:
+    """The shipped measured campaign on ``log``, with a baseline criterion on the measured
+    torque against ``baseline`` when given."""
+    text = (ROOT / "campaigns" / "measured_bench.yaml").read_text()
+    text = text.replace("../rigs/seed_rig.yaml", str(ROOT / "rigs" / "seed_rig.yaml"))
+    text = text.replace("../logs/bench_chirp.csv", str(log))
+    if baseline is not None:
+        text += (
+            f"  - {{id: BL-T, baseline: {{folder: {baseline}, signal: torque_meas_Nm, "
+            "abs_tol: 0.05 Nm}}\n"
+        )
+    path = folder / "measured.yaml"
+    path.write_text(text)
+    return path
+
+
+def test_baseline_criteria_and_compare_work_on_a_measured_campaign(tmp_path: Path) -> None:
+    """The shipped bench log accepted as a baseline; the same log judged against it has zero
+    excess, a log with a 0.2 Nm step in its torque exceeds the 0.05 Nm band by 0.15 Nm, and
+    `qualify compare` matches the measured run and calls the step a regression."""
+    log = tmp_path / "same" / "bench_chirp.csv"
+    log.parent.mkdir()
+    shutil.copy(ROOT / "logs" / "bench_chirp.csv", log)
+    argv = ["--jobs", "1", "--no-rerun"]
+    accepted = _measured_campaign(log.parent, log, None)
+    assert main(["run", str(accepted), "--out", str(tmp_path / "a"), *argv]) == 0
+    baseline = tmp_path / "bl"
+    assert (
+        main(["baseline", "accept", str(tmp_path / "a" / "measured-bench"), "--to", str(baseline)])
+        == 0
+    )
+
+    lines = log.read_text().splitlines(keepends=True)
+    header = next(i for i, line in enumerate(lines) if line.startswith("Time [ms]"))
+    columns = lines[header].strip().split(",")
+    stepped = lines[: header + 1]
+    for line in lines[header + 1 :]:
+        cells = line.strip().split(",")
+        if float(cells[0]) >= 2000.0:
+            torque = columns.index("T_flange")
+            cells[torque] = repr(float(cells[torque]) + STEP_NM)
+        stepped.append(",".join(cells) + "\n")
+    changed = tmp_path / "step" / "bench_chirp.csv"
+    changed.parent.mkdir()
+    changed.write_text("".join(stepped))
+
+    results = {}
+    for name, file in (("same", log), ("step", changed)):
+        campaign = _measured_campaign(file.parent, file, baseline)
+        code = main(["run", str(campaign), "--out", str(tmp_path / name), *argv])
+        results[name] = json.loads(
+            (tmp_path / name / "measured-bench" / "results.json").read_text()
+        )
+        assert code == (0 if name == "same" else 1)
+    same, step = (_criteria(results[n])["BL-T"] for n in ("same", "step"))
+    assert (same["verdict"], same["value"]) == ("pass", 0.0)
+    assert step["verdict"] == "fail"
+    assert step["value"] == pytest.approx(STEP_NM - 0.05, abs=1e-9)
+    assert step["time_s"] >= 2.0
+    log_hash = {
+        n: next(i["sha256"] for i in results[n]["inputs"] if i["role"] == "log") for n in results
+    }
+    assert log_hash["same"] != log_hash["step"]
+
+    out = tmp_path / "cmp"
+    folders = [str(tmp_path / n / "measured-bench") for n in ("same", "step")]
+    assert main(["compare", *folders, "--out", str(out)]) == 1
+    comparison = json.loads((out / "comparison.json").read_text())
+    assert comparison["runs"]["matched"] == 1 and comparison["runs"]["only_a"] == []
+    kinds = {(r["kind"], r["criterion"]) for r in comparison["regressions"]}
+    assert ("run_criterion_verdict", "BL-T") in kinds
+    assert comparison["inputs"]["runs_from_other_inputs"] == 1
