@@ -302,11 +302,14 @@ def test_default_out_and_refusals(small, tmp_path: Path, monkeypatch, capsys) ->
     for argv, message in (
         ([str(tmp_path / "nowhere"), str(small["a"])], "no results.json here"),
         ([str(small["a"]), str(small["again"]), "--out", str(small["again"])], "campaign folder"),
+        ([str(small["a"]), str(small["again"]), "--out", str(small["a"] / "runs")], "inside"),
         ([str(small["a"]), str(small["again"]), "--margin-tolerance", "-1"], "--margin-tolerance"),
         ([str(small["a"]), str(small["again"]), "--run-pages", "-1"], "--run-pages"),
     ):
+        before = sorted(p.relative_to(small["a"]) for p in small["a"].rglob("*"))
         assert main(["compare", *argv]) == 2
         assert message in capsys.readouterr().err
+        assert sorted(p.relative_to(small["a"]) for p in small["a"].rglob("*")) == before
     document["format_version"] = 2
     del document["statistics"]
     (old / "results.json").write_text(json.dumps(document))

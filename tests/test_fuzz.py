@@ -211,7 +211,7 @@ def _dump(document: Any, path: Path) -> None:
 def scratch(tmp_path_factory) -> Path:
     """A copy of the shipped campaigns with the folders their relative paths name."""
     folder = tmp_path_factory.mktemp("fuzz")
-    for name in ("campaigns", "profiles", "rigs", "tables"):
+    for name in ("campaigns", "logs", "profiles", "rigs", "tables"):
         shutil.copytree(ROOT / name, folder / name)
     return folder
 

@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from qualify.campaign.expand import expand
-from qualify.campaign.loader import load_campaign
+from qualify.campaign.loader import CampaignError, load_campaign
 from qualify.errors import ParameterError
 from qualify.validation import did_you_mean, get_parameter, set_parameter
 
@@ -67,3 +67,34 @@ def test_every_part_of_a_run_takes_a_dotted_path_the_same_way(tmp_path: Path) ->
     path.write_text(MATRIX.format(axis="rig.friction", values="[{static_Nm: 3.5}]"))
     (spec,) = expand(load_campaign(path))
     assert spec.data["rig"]["friction"]["static_Nm"] == 3.5
+
+
+def test_reading_true_unquoted_is_the_true_values_as_quoted(tmp_path: Path) -> None:
+    """YAML reads `reading: true` as a boolean: it means the same as `"true"`, for the loader
+    and for the JSON Schema editors check against; another boolean is still refused."""
+    import json
+
+    import jsonschema
+    from ruamel.yaml import YAML
+
+    schema = json.loads((Path(__file__).parent.parent / "schema/campaign.schema.json").read_text())
+    validator = jsonschema.Draft202012Validator(schema)
+    readings = {}
+    for written in ("true", '"true"', "measured", "false"):
+        path = tmp_path / "reading.yaml"
+        path.write_text(
+            MATRIX.format(axis="rig.friction", values="[{static_Nm: 3.5}]").replace(
+                "metric: position_max_deg", f"reading: {written}, metric: position_max_deg"
+            )
+        )
+        assert f"reading: {written}" in path.read_text()
+        valid = validator.is_valid(YAML(typ="safe").load(path.read_text()))
+        if written == "false":
+            assert not valid
+            with pytest.raises(CampaignError, match="reading"):
+                load_campaign(path)
+            continue
+        assert valid
+        (spec,) = expand(load_campaign(path))
+        readings[written] = spec.data["criteria"][0]["reading"]
+    assert readings == {"true": "true", '"true"': "true", "measured": "measured"}

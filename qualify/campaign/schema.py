@@ -323,6 +323,12 @@ def _criterion_rules(schema: dict[str, Any]) -> None:
     )
 
 
+def _reading_as_written(schema: dict[str, Any]) -> None:
+    """JSON Schema: ``reading: true`` unquoted (YAML's boolean) is the true values too."""
+    schema.pop("type", None)
+    schema["enum"] = ["measured", "true", True]
+
+
 _NOT_WITH_BASELINE = ("metric", "limit", "reading")
 
 
@@ -358,6 +364,7 @@ class CriterionSpec(StrictModel):
         description="Judge what the rig measures (torque flange, actuator-side encoder), as a "
         "real rig would, or the simulated plant's true values (`true`: for characterising "
         "the model, not for a verdict on hardware).",
+        json_schema_extra=_reading_as_written,
     )
     applies_to: dict[str, Any] = Field(
         default_factory=dict,
@@ -380,6 +387,12 @@ class CriterionSpec(StrictModel):
         "`min_yield_pct` it only sets the confidence of the bound the report shows "
         "(default 0.95).",
     )
+
+    @field_validator("reading", mode="before")
+    @classmethod
+    def _true_as_yaml_writes_it(cls, value: Any) -> Any:
+        """``reading: true`` unquoted is YAML's boolean; it means the true values."""
+        return "true" if value is True else value
 
     @model_validator(mode="before")
     @classmethod

@@ -119,8 +119,8 @@ class MeasuredSpec(StrictModel):
     current that sits at its extreme for `flat_top_samples` samples (a clipped
     reading) is not judged: its run is an error naming the file, channel and
     time. Values implausible for the rig (a torque beyond twice the loading
-    motor's peak, an angle 57 times its command: a unit in rad declared as deg)
-    are warnings on the run.
+    motor's peak, an angle 57 times its command or a 57th of it: deg declared
+    as rad, or rad declared as deg) are warnings on the run.
     """
 
     file: str = Field(

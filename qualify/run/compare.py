@@ -624,10 +624,11 @@ def compare_folders(
     a, b = read_pair(folder_a, folder_b)
     out = out if out is not None else default_out(a, b, Path.cwd())
     for folder in (folder_a, folder_b):
-        if out.resolve() == folder.resolve():
+        if out.resolve().is_relative_to(folder.resolve()):
             raise ComparisonError(
-                f"--out {out}: that is a campaign folder being compared; its index.html "
-                "would be overwritten: choose another folder"
+                f"--out {out}: that is {'' if out.resolve() == folder.resolve() else 'inside '}"
+                f"{folder}, a campaign folder being compared, which compare never writes: "
+                "choose a folder outside both"
             )
     comparison = compare_documents(
         a, b, margin_tolerance_pct, (str(folder_a.resolve()), str(folder_b.resolve()))
