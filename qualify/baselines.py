@@ -187,8 +187,9 @@ def _refusal(source: Path) -> str | None:
         )
     document = read_results(results)
     if document["verdict"] == "error" or any(r.get("error") for r in document["runs"]):
-        errored = [r["id"] for r in document["runs"] if r.get("error")]
-        which = f" (runs in error: {', '.join(errored[:5])})" if errored else ""
+        errored = [r["id"] for r in document["runs"] if r.get("error") or r["verdict"] == "error"]
+        more = f" and {len(errored) - 5} more" if len(errored) > 5 else ""
+        which = f" (runs in error: {', '.join(errored[:5])}{more})" if errored else ""
         return (
             f"{source}: campaign verdict {document['verdict']}{which}; a baseline holds "
             "every run's signals: fix the errors and run the campaign again"

@@ -353,6 +353,13 @@ def test_accept_copies_records_and_refuses_what_is_no_finished_campaign(
         (folder / "results.json").write_text(json.dumps(document))
 
     refused(errored, "(runs in error: nominal)")
+
+    def criterion_errored(folder: Path) -> None:  # the run completed; a criterion could not
+        document = json.loads((folder / "results.json").read_text())
+        document["verdict"] = document["runs"][0]["verdict"] = "error"
+        (folder / "results.json").write_text(json.dumps(document))
+
+    refused(criterion_errored, "campaign verdict error (runs in error: nominal)")
     refused(
         lambda f: (f / "runs" / "nominal" / "signals.parquet").unlink(),
         "not the file results.json lists: the folder is unfinished",
