@@ -395,3 +395,30 @@ def test_a_glob_that_matches_nothing_is_exit_2(tmp_path: Path, capsys) -> None:
     campaign = write_campaign(tmp_path, "logs/*.csv", "t_ms")
     assert main(["validate", str(campaign)]) == 2
     assert "measured.rig.file: no file matches 'logs/*.csv'" in capsys.readouterr().err
+
+
+def test_a_mapped_column_no_log_has_is_exit_2_one_some_logs_lack_is_their_runs_error(
+    tmp_path: Path, bench: pd.DataFrame, capsys
+) -> None:
+    """A typo in the mapping is the campaign's mistake (refused at validate, with the line and
+    the columns the logs have); a column missing from one log of a glob is that run's error."""
+    (tmp_path / "logs").mkdir()
+    for name in ("a", "b"):
+        write_csv(tmp_path / "logs" / f"{name}.csv", bench)
+    campaign = write_campaign(tmp_path, "logs/*.csv", "t_ms", model_check=False)
+    typo = tmp_path / "typo.yaml"
+    typo.write_text(campaign.read_text().replace('"torque": "Tmeas"', '"torque": "Tmeasured"'))
+    capsys.readouterr()
+    assert main(["validate", str(typo)]) == 2
+    err = capsys.readouterr().err
+    assert "measured.rig.columns.torque: no log of 'logs/*.csv' has a column 'Tmeasured'" in err
+    assert "(did you mean 'Tmeas'?)" in err and "Traceback" not in err
+    frame = pd.read_csv(tmp_path / "logs" / "b.csv")
+    frame.drop(columns="Tmeas").to_csv(tmp_path / "logs" / "b.csv", index=False)
+    assert main(["validate", str(campaign)]) == 0
+    status = main(["run", str(campaign), "--out", str(tmp_path / "out"), "--jobs", "1"])
+    assert status == 1
+    runs = {
+        r["id"]: r for r in json.loads((tmp_path / "out/bench/results.json").read_text())["runs"]
+    }
+    assert runs["rig-a"].get("error") is None and "no column 'Tmeas'" in runs["rig-b"]["error"]

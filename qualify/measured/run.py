@@ -35,6 +35,7 @@ from qualify.measured.files import log_files
 from qualify.measured.log import read_log
 from qualify.measured.model import model_check
 from qualify.measured.spec import MeasuredSpec
+from qualify.profiles.readers import ProfileError, format_of, read_table
 from qualify.rig import Rig
 from qualify.sim import SimOptions
 from qualify.sim.signals import SIGNALS
@@ -62,6 +63,41 @@ def _controller(loaded: LoadedCampaign, name: str, spec: MeasuredSpec) -> str:
     return spec.controller
 
 
+def _mapped_columns_exist(
+    loaded: LoadedCampaign, name: str, spec: MeasuredSpec, files: list[Path]
+) -> None:
+    """A mapped column that no log of the entry has is the campaign's mistake, refused like
+    any bad field (exit 2, at ``validate``); one that only some logs lack makes those runs
+    errors when their log is read, as does a log that cannot be read at all."""
+    mapped = spec.columns.mapped()
+    seen: list[str] = []
+    word = "column"
+    for file in files:
+        kind = format_of(file, spec.format)
+        if kind is None:
+            continue  # its run names what is wrong with it, as for an unreadable log
+        try:
+            table = read_table(file, kind, spec.csv, spec.tdms.group if spec.tdms else None)
+        except ProfileError:
+            continue
+        try:
+            seen.extend(n for n in table.names if n not in seen)
+            word = "channel" if kind in ("tdms", "mdf4") else "column"
+        finally:
+            table.close()
+        if set(mapped.values()) <= set(seen):
+            return
+    if not seen:
+        return
+    for quantity, column in mapped.items():
+        if column not in seen:
+            field = f"measured.{name}.columns.{quantity}"
+            raise CampaignError(
+                f"{loaded.locate(field)}: {field}: no log of {spec.file!r} has a {word} "
+                f"{column!r}{did_you_mean(column, seen)}; their {word}s: {', '.join(seen)}"
+            )
+
+
 def measured_runs(loaded: LoadedCampaign, base: dict[str, Any], first: int) -> list[RunSpec]:
     """The campaign's measured runs, numbered from ``first``, in ``measured`` order and
     each entry's files sorted by path; ``base`` is the data every run shares."""
@@ -69,7 +105,9 @@ def measured_runs(loaded: LoadedCampaign, base: dict[str, Any], first: int) -> l
     specs: list[RunSpec] = []
     for name, spec in c.measured.items():
         controller = _controller(loaded, name, spec)
-        for file in log_files(loaded, name, spec):
+        files = log_files(loaded, name, spec)
+        _mapped_columns_exist(loaded, name, spec, files)
+        for file in files:
             parameters = {"measured": name, "log": file.name}
             data = json.loads(json.dumps(base))
             data["simulation"]["storage_rate_Hz"] = None  # judge re-reads it at full rate
