@@ -205,6 +205,18 @@ def _judge(args: argparse.Namespace) -> int:
     for line in judgement.changed:
         print(line)
     again = f"; {judgement.resimulated} run(s) simulated again" if judgement.resimulated else ""
+    if judgement.unkept:
+        print(
+            f"{args.folder}: {judgement.unkept} run(s) kept no full-rate signals (keep policy): "
+            "they were simulated again to be judged"
+        )
+    if judgement.detail_missing:
+        print(
+            f"{args.folder}: {len(judgement.detail_missing)} run(s) the keep policy now keeps "
+            f"have no stored detail ({', '.join(judgement.detail_missing[:5])}"
+            f"{', ...' if len(judgement.detail_missing) > 5 else ''}): "
+            "qualify run --resume stores it"
+        )
     print(
         f"{args.folder}: {judgement.verdict.upper()} (was {judgement.verdict_before.upper()}; "
         f"{len(judgement.changed)} verdict(s) changed{again})"
@@ -227,6 +239,8 @@ def _view(args: argparse.Namespace) -> int:
     layout = layout_file(folder, folder.resolve().name)  # the campaign's file holds it already
     if args.run and layout.is_file():
         viewer.append(str(layout))
+    if not args.run:  # the campaign's file holds its layout and envelopes; the kept runs theirs
+        viewer += sorted(str(p) for p in (folder / "runs").glob(f"*/{RECORDING_FILE}"))
     if os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"):
         os.execv(sys.executable, viewer)
     port = str(args.port)

@@ -119,12 +119,15 @@ def test_killed_campaign_resumes_to_the_same_results(tmp_path: Path) -> None:
     result = subprocess.run([*command, "--resume"], capture_output=True, text=True, check=False)
     assert f"{finished} resumed" in result.stdout or f"{finished + 1} resumed" in result.stdout
     assert _runs_without_timing(out / "small") == _runs_without_timing(reference / "small")
-    from rerun.chunk import RrdReader
-
-    merged = RrdReader(out / "small" / "small.rrd").recordings()
-    assert sorted(e.recording_id for e in merged) == sorted(
-        r["id"] for r in _runs_without_timing(reference / "small")
+    # the envelopes of the runs finished before the kill (none saved: simulated again for
+    # them) and after it are those of the uninterrupted campaign, bit for bit
+    pd.testing.assert_frame_equal(
+        pd.read_parquet(out / "small" / "envelopes.parquet"),
+        pd.read_parquet(reference / "small" / "envelopes.parquet"),
+        check_exact=True,
     )
+    for run in _runs_without_timing(reference / "small"):
+        assert (out / "small" / "runs" / run["id"] / "recording.rrd").is_file()
 
 
 def test_resume_runs_again_a_run_whose_files_were_damaged(tmp_path: Path, capsys) -> None:
@@ -206,20 +209,20 @@ def test_rig_characterisation_campaign_matches_the_analytic_transfer_function(
 def test_a_failed_campaign_recording_leaves_the_results(
     tmp_path: Path, capsys, monkeypatch
 ) -> None:
-    from qualify.sinks.campaign_recording import CampaignRecording
+    from qualify.run import executor
 
-    def fail(self: CampaignRecording) -> dict:
-        raise RuntimeError("rerun rrd filter failed: disk full")
+    def fail(*_: object) -> None:
+        raise RuntimeError("the campaign's recording could not be written: disk full")
 
-    monkeypatch.setattr(CampaignRecording, "finish", fail)
+    monkeypatch.setattr(executor, "write_envelope_recording", fail)
     campaign = write_small(tmp_path, runs=1, duration=0.3)
     status = main(["run", str(campaign), "--out", str(tmp_path / "out"), "--jobs", "1"])
     folder = tmp_path / "out" / "small"
     document = json.loads((folder / "results.json").read_text())
     assert status in (0, 1) and len(document["runs"]) == 2
-    assert document["recording_error"] == "rerun rrd filter failed: disk full"
+    assert document["recording_error"] == "the campaign's recording could not be written: disk full"
     assert (folder / "junit.xml").is_file() and (folder / "index.html").is_file()
     assert not (folder / "small.rrd").exists() and not list(folder.glob(".small.rrd*"))
-    assert "warning: small: no campaign recording: rerun rrd filter failed" in (
+    assert "warning: small: no campaign recording: the campaign's recording could not" in (
         capsys.readouterr().err
     )

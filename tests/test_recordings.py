@@ -17,8 +17,6 @@ import pytest
 from rerun.chunk import RrdReader
 
 from qualify.cli import main
-from qualify.sinks import campaign_recording
-from qualify.sinks.campaign_recording import CampaignRecording
 from qualify.sinks.decimation import mark_extremes
 from qualify.sinks.parquet import read_run_signals
 from qualify.sinks.recording import (
@@ -145,9 +143,10 @@ def test_recordings_carry_ids_properties_blueprint_and_markers(campaign_folder: 
     document = json.loads((campaign_folder / "results.json").read_text())
     reader = RrdReader(campaign_folder / "logged.rrd")
     recordings = reader.recordings()
-    assert sorted(e.recording_id for e in recordings) == sorted(r["id"] for r in document["runs"])
-    assert {e.application_id for e in recordings} == {"qualify-logged"}
-    # the layout once, at the head of the campaign's file; none in the runs' files
+    # one copy of each run: the campaign's file holds its layout and envelopes, no run
+    assert [(e.recording_id, e.application_id) for e in recordings] == [
+        ("envelopes", "qualify-logged")
+    ]
     assert [b.application_id for b in reader.blueprints()] == ["qualify-logged"]
     for run in document["runs"]:
         single = RrdReader(campaign_folder / "runs" / run["id"] / "recording.rrd")
@@ -282,7 +281,12 @@ def test_view_of_a_run_opens_its_recording_with_the_campaign_layout(
             main(arguments)
     files = [[Path(a) for a in argv[3:]] for argv in opened]
     run_file = campaign_folder / "runs" / run / "recording.rrd"
-    assert files == [[run_file, campaign_folder / "logged.rbl"], [campaign_folder / "logged.rrd"]]
+    runs = sorted((campaign_folder / "runs").glob("*/recording.rrd"), key=str)
+    assert len(runs) == 2  # the campaign's file holds no copy of them: the viewer opens them too
+    assert files == [
+        [run_file, campaign_folder / "logged.rbl"],
+        [campaign_folder / "logged.rrd", *runs],
+    ]
     assert all(path.is_file() for paths in files for path in paths)
 
 
@@ -326,44 +330,6 @@ def test_the_campaign_file_is_hashed_as_it_is_written(campaign_folder: Path) -> 
     assert entry["sha256"] in manifest
 
 
-@pytest.mark.parametrize("zero_copy", [True, False], ids=["sendfile", "read-write"])
-def test_the_campaign_file_is_whole_when_merged_files_are_let_go_from_the_cache(
-    campaign_folder: Path, tmp_path: Path, monkeypatch, zero_copy: bool
-) -> None:
-    """Drop-behind (pages released as runs are merged and the file is written) loses nothing,
-    whether the runs' files reach the filter by sendfile (Linux) or read and write."""
-    monkeypatch.setattr(campaign_recording, "ZERO_COPY", zero_copy)
-    monkeypatch.setattr(campaign_recording, "DROP_BEHIND", 2)
-    monkeypatch.setattr(
-        campaign_recording, "RELEASE_BYTES", 1 << 16
-    )  # many releases in a small file
-    run = json.loads((campaign_folder / "results.json").read_text())["runs"][0]
-    run_dir = campaign_folder / "runs" / run["id"]
-    signals = pd.read_parquet(run_dir / "signals.parquet")
-    spec = json.loads((run_dir / "spec.json").read_text())
-    parts = []
-    for index in range(12):
-        part = tmp_path / f"run-{index}" / "recording.rrd"
-        record = {**run, "id": f"run-{index}"}
-        write_run_recording(
-            part, "qualify-logged", record, spec, signals, 1000.0, RecordingOptions()
-        )
-        parts.append(part)
-    target = tmp_path / "campaign.rrd"
-    with CampaignRecording(target, list(range(12)), campaign_folder / "logged.rbl") as merged:
-        for index in [3, 0, 1, 2, 7, 5, 4, 6, 11, 8, 9, 10]:  # finished out of order
-            merged.add(index, parts[index])
-        entry = merged.finish()
-    assert entry == {
-        "size": target.stat().st_size,
-        "sha256": hashlib.sha256(target.read_bytes()).hexdigest(),
-    }
-    ids = sorted(e.recording_id for e in RrdReader(target).recordings())
-    assert ids == sorted(f"run-{index}" for index in range(12))
-    assert len(RrdReader(target).blueprints()) == 1
-    assert all(part.stat().st_size > 0 for part in parts)  # the runs' own files are kept
-
-
 def test_workers_forked_while_this_process_holds_a_stream_still_record(tmp_path: Path) -> None:
     import rerun as rr
 
@@ -375,6 +341,7 @@ def test_workers_forked_while_this_process_holds_a_stream_still_record(tmp_path:
     folder = tmp_path / "out" / "logged"
     runs = json.loads((folder / "results.json").read_text())["runs"]
     assert all("recording_error" not in r for r in runs)
-    assert sorted(e.recording_id for e in RrdReader(folder / "logged.rrd").recordings()) == sorted(
-        r["id"] for r in runs
-    )
+    for r in runs:
+        (entry,) = RrdReader(folder / "runs" / r["id"] / "recording.rrd").recordings()
+        assert entry.recording_id == r["id"]
+    assert [e.recording_id for e in RrdReader(folder / "logged.rrd").recordings()] == ["envelopes"]

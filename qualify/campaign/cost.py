@@ -23,8 +23,9 @@ BYTES_PER_STEP = 320.0  # peak memory per control period of one run (signals and
 SECONDS_PER_STEP = 4.0e-7  # wall time per control period and RK4 substep (single core)
 SECONDS_PER_RUN = 0.03  # storing, judging and rendering a run, beyond its simulation
 STORED_BYTES_PER_VALUE = 5.0  # a float in signals.parquet after byte-stream split and LZ4
-RECORDED_BYTES_PER_VALUE = 55.0  # a logged row x column in the run's .rrd and the campaign's copy
+RECORDED_BYTES_PER_VALUE = 27.5  # a logged row x column in the run's .rrd (its only copy)
 PAGE_BYTES = 150e3  # a run's report page and its JSON files
+SUMMARY_BYTES = 6e3  # spec.json and result.json of a run that keeps no detail
 MAX_STEPS = 1e15  # control periods of one run (a day at 10 kHz is 8.6e8): beyond, no estimate
 COLUMNS = 42  # signals.parquet's 36 (rig and flight) and the controller's diagnostics
 
@@ -37,7 +38,7 @@ class Cost:
     simulated_s: float  # over all runs (twice for runs with an uncompensated baseline)
     steps_per_run: int  # control periods of the longest run
     worker_bytes: float  # peak memory of one worker process
-    disk_bytes: float  # every output file
+    disk_bytes: float  # every output file (the failing runs beyond the keep policy's count aside)
     cpu_s: float  # summed over the workers
 
     def summary(self, jobs: int) -> str:
@@ -106,12 +107,18 @@ def estimate(loaded: LoadedCampaign) -> Cost:
         + logged_rows * COLUMNS * RECORDED_BYTES_PER_VALUE
         + PAGE_BYTES
     )
+    keep = c.keep  # the failing runs keep their detail too: not known before they run
+    detailed = (
+        runs if runs <= keep.all_up_to else min(runs, keep.worst * len(c.criteria) + keep.sample)
+    )
+    summary_rows = duration * keep.others_rate_Hz if keep.others_rate_Hz else 0.0
+    per_summary_disk = SUMMARY_BYTES + summary_rows * COLUMNS * STORED_BYTES_PER_VALUE
     return Cost(
         runs=runs,
         simulated_s=runs * duration * baseline,
         steps_per_run=steps,
         worker_bytes=WORKER_BASE_BYTES + steps * BYTES_PER_STEP,
-        disk_bytes=runs * per_run_disk,
+        disk_bytes=detailed * per_run_disk + (runs - detailed) * per_summary_disk,
         cpu_s=runs * (steps * substeps * SECONDS_PER_STEP * baseline + SECONDS_PER_RUN),
     )
 

@@ -168,6 +168,46 @@ class LoggingSpec(StrictModel):
     )
 
 
+class KeepSpec(StrictModel):
+    """Which runs keep their per-run detail (full-rate signals, recording, page); every run
+    keeps its metrics, criteria and verdict in results.json and junit.xml whatever is kept."""
+
+    all_up_to: Annotated[int, Field(ge=0)] = Field(
+        200,
+        description="A campaign of at most this many runs keeps every run's detail; above it, "
+        "the rules below choose.",
+    )
+    failed: bool = Field(True, description="Every failing or errored run keeps its detail.")
+    worst: Annotated[int, Field(ge=0, le=1000)] = Field(
+        5,
+        description="The worst runs of each criterion (smallest margin; ties: the first run) "
+        "keep their detail.",
+    )
+    sample: Annotated[int, Field(ge=0, le=10_000)] = Field(
+        10,
+        description="A deterministic sample of this many runs (chosen from the seed and the "
+        "run indices alone) keeps its detail.",
+    )
+    others_rate_Hz: Positive | None = Field(
+        None,
+        description="Every other run stores its signals.parquet at this rate [Hz] (every n-th "
+        "sample); none: it stores no signals, only its record.",
+    )
+    envelopes: bool = Field(
+        True,
+        description="Per signal and time, the min, p5, p50, p95 and max over the runs "
+        "(envelopes.parquet, the campaign's recording and page).",
+    )
+    envelope_rate_Hz: Positive = Field(
+        100.0, description="Time bins of the envelopes per second [Hz]."
+    )
+    envelope_sample_runs: Annotated[int, Field(ge=1, le=10_000)] = Field(
+        500,
+        description="The percentiles are exact over a deterministic sample of this many runs "
+        "(all runs when fewer); min and max are over every run.",
+    )
+
+
 class ExecutionSpec(StrictModel):
     """Where the runs execute (`qualify run --executor/--scheduler` override it)."""
 
@@ -445,6 +485,11 @@ class Campaign(StrictModel):
     logging: LoggingSpec = Field(default_factory=LoggingSpec, description="Rerun recordings.")
     execution: ExecutionSpec = Field(
         default_factory=ExecutionSpec, description="Local processes or a Dask cluster."
+    )
+    keep: KeepSpec = Field(
+        default_factory=KeepSpec,
+        description="Which runs keep full-rate signals, recording and page (all of a small "
+        "campaign; above `all_up_to` runs, the failing, the worst and a sample).",
     )
     profiles: dict[Identifier, ProfileSpec] = Field(
         default_factory=dict,

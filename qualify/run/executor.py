@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import errno
 import shutil
+import time
 from collections.abc import Callable
 from concurrent.futures import as_completed
 from contextlib import ExitStack
@@ -29,13 +30,27 @@ from qualify.control import OpenLoop
 from qualify.errors import OutputError
 from qualify.evaluate.criteria import ERROR, FAIL, PASS, verdicts_hold
 from qualify.evaluate.statistics import campaign_verdict, criterion_statistics
-from qualify.io.files import matches_entry, read_json
+from qualify.io.files import file_entry, matches_entry, read_json
 from qualify.processes import worker_pool
 from qualify.rig import Rig
+from qualify.run.keep import (
+    FULL,
+    Detail,
+    kept_runs,
+    planned_details,
+    ranked_sample,
+    summary_every,
+)
 from qualify.run.lock import folder_lock
 from qualify.run.worker import RESULT_FILE, RUN_FILES, execute_run
 from qualify.sim import Scenario, simulate
-from qualify.sinks.campaign_recording import CampaignRecording
+from qualify.sinks.envelopes import (
+    ENVELOPES_FILE,
+    STATE_FILE,
+    EnvelopeAccumulator,
+    bin_size,
+    write_envelopes,
+)
 from qualify.sinks.layout import RECORDING_FILE, layout_file
 from qualify.sinks.outputs import write_outputs
 from qualify.sinks.parquet import SIGNALS_FILE, is_current
@@ -45,11 +60,13 @@ from qualify.sinks.recording import (
     logging_disabled_by_environment,
     release_finished_recordings,
     write_blueprint,
+    write_envelope_recording,
 )
 from qualify.sinks.report import render_campaign_page, render_run_pages
 from qualify.sinks.results import RESULTS_FORMAT, provenance
 
 MARKER = ".qualify-campaign"
+STATE_EVERY_S = 5.0  # the envelopes' state is saved at most this often while runs finish
 
 
 @dataclass(frozen=True)
@@ -101,16 +118,18 @@ def _write_failure(loaded: LoadedCampaign, folder: Path, exc: OSError) -> str:
 
 
 def _finished(folder: Path, spec: RunSpec, recording: RecordingOptions) -> dict[str, Any] | None:
-    """The record of a run that need not run again: same inputs, every file it lists intact."""
+    """The record of a run that need not run again: same inputs, every file it lists intact
+    (and its recording, when it kept its detail)."""
     run_dir = folder / "runs" / spec.id
-    if recording.enabled and not (run_dir / RECORDING_FILE).is_file():
-        return None
     try:
         record = read_json(run_dir / RESULT_FILE)
     except (OSError, ValueError):
         return None
     if not isinstance(record, dict) or record.get("id") != spec.id or record.get("error"):
         return None  # a run that did not complete runs again (a full disk, a lost worker)
+    full = record.get("detail", FULL) == FULL
+    if full and recording.enabled and not (run_dir / RECORDING_FILE).is_file():
+        return None
     if not verdicts_hold(record, spec.data["criteria"]):  # recomputed, not trusted
         return None
     if (record.get("inputs_sha256"), record.get("criteria_sha256")) != (
@@ -222,15 +241,6 @@ def _run_all(
                 collect(future.result())
 
 
-def _recording_of(folder: Path, record: dict[str, Any]) -> Path | None:
-    """A finished run's recording file (None if it has none)."""
-    return (
-        folder / "runs" / record["id"] / RECORDING_FILE
-        if RECORDING_FILE in record.get("files", {})
-        else None
-    )
-
-
 def run_campaign(
     loaded: LoadedCampaign,
     specs: list[RunSpec],
@@ -291,57 +301,115 @@ def _execute(
     client: Any,
 ) -> CampaignOutcome:
     name = loaded.campaign.campaign.name
+    keep = loaded.campaign.keep
     _prepare_folder(folder, resume)
+    rate = loaded.campaign.simulation.control_rate_Hz
+    plan = planned_details(keep, loaded.campaign.seed, len(specs), rate)
+    envelopes = None
+    if keep.envelopes:
+        sample = ranked_sample(
+            loaded.campaign.seed, len(specs), keep.envelope_sample_runs, "envelopes"
+        )
+        every = bin_size(rate, keep.envelope_rate_Hz)
+        envelopes = EnvelopeAccumulator(sample, every / rate)
+        if resume:
+            envelopes.load_state(folder / STATE_FILE, {s.index: s.inputs_sha256 for s in specs})
     records: dict[int, dict[str, Any]] = {}
-    pending = []
+    pending, missing = [], []  # missing: finished runs the saved envelopes do not hold
     for spec in specs:
         done = _finished(folder, spec, recording) if resume else None
-        if done is not None:
-            records[spec.index] = done
-        else:
+        if done is None:
             pending.append(spec)
+            continue
+        records[spec.index] = done
+        if envelopes is not None and spec.index not in envelopes.included:
+            missing.append(spec)
     skipped = len(records)
     bar = tqdm(
         total=len(specs), initial=skipped, unit="run", desc=name, disable=not progress, leave=False
     )
     failures = sum(r["verdict"] != PASS for r in records.values())
-    with ExitStack() as stack:
-        campaign_recording = None
-        if recording.enabled:
-            layout = layout_file(folder, name)
-            write_blueprint(layout, application_id(name))
-            campaign_recording = stack.enter_context(
-                CampaignRecording(folder / f"{name}.rrd", [spec.index for spec in specs], layout)
-            )
-            for record in records.values():
-                campaign_recording.add(record["index"], _recording_of(folder, record))
+    saved = time.monotonic()
 
-        def collect(record: dict[str, Any]) -> None:
-            nonlocal failures
-            records[record["index"]] = record
+    def collect(record: dict[str, Any]) -> None:
+        nonlocal failures, saved
+        bins = record.pop("_envelope", None)
+        if envelopes is not None:
+            if bins is not None:
+                envelopes.add(record["index"], record["inputs_sha256"], bins)
+            else:  # a run that did not complete has no signals
+                envelopes.included[record["index"]] = record["inputs_sha256"]
+            if time.monotonic() - saved > STATE_EVERY_S:  # what a killed campaign keeps
+                envelopes.save_state(folder / STATE_FILE)
+                saved = time.monotonic()
+        if record.pop("envelope_only", False):
+            return
+        fresh = record["index"] not in records
+        records[record["index"]] = record
+        if fresh:
             failures += record["verdict"] != PASS
             bar.set_postfix(failures=failures, refresh=False)
             bar.update()
-            if campaign_recording is not None:
-                campaign_recording.add(record["index"], _recording_of(folder, record))
 
-        work = [(asdict(spec), str(folder / "runs" / spec.id)) for spec in pending]
-        try:
-            _run_all(work, name, recording, collect, jobs, executor, client)
-        except BaseException:  # interrupted: finished runs stay, partial ones go
-            for _, run_dir in work:
-                if not (Path(run_dir) / RESULT_FILE).is_file():
-                    shutil.rmtree(run_dir, ignore_errors=True)
-            raise
-        bar.close()
+    def work_of(
+        chosen: list[RunSpec], details: dict[int, Detail], only: bool = False
+    ) -> list[tuple[dict, str]]:
+        every = bin_size(rate, keep.envelope_rate_Hz) if envelopes is not None else None
+        return [
+            (
+                {
+                    **asdict(s),
+                    "detail": asdict(details[s.index]),
+                    "envelope_every": every,
+                    "envelope_only": only,
+                },
+                str(folder / "runs" / s.id),
+            )
+            for s in chosen
+        ]
+
+    if recording.enabled:  # before the runs: their pages link it
+        write_blueprint(layout_file(folder, name), application_id(name))
+    work = work_of(pending, plan) + work_of(missing, plan, only=True)
+    try:
+        _run_all(work, name, recording, collect, jobs, executor, client)
+        # the kept set, from the results alone: runs whose stored detail differs run again
+        # (deterministic, so with the same numbers) with the detail they must keep
         runs = [records[i] for i in sorted(records)]
-        document = campaign_document(loaded, runs, campaign_inputs(loaded, specs))
-        if campaign_recording is not None:
-            try:
-                document["recording"] = {"file": f"{name}.rrd", **campaign_recording.finish()}
-            except RuntimeError as exc:  # the runs, results and report stand without it
-                document["recording_error"] = str(exc)
-        write_outputs(folder, document)
+        kept = kept_runs(keep, loaded.campaign.seed, runs, [k.id for k in loaded.campaign.criteria])
+        every = summary_every(keep, rate)
+        redo = {
+            r["index"]: Detail(r["index"] in kept, False, every)
+            for r in runs
+            if (r.get("detail", FULL) == FULL) != (r["index"] in kept)
+        }
+        for index in redo:
+            shutil.rmtree(folder / "runs" / records[index]["id"], ignore_errors=True)
+        work = work_of([s for s in specs if s.index in redo], redo)
+        _run_all(work, name, recording, collect, jobs, executor, client)
+    except BaseException:  # interrupted: finished runs stay, partial ones go
+        for spec, run_dir in work:
+            if not spec["envelope_only"] and not (Path(run_dir) / RESULT_FILE).is_file():
+                shutil.rmtree(run_dir, ignore_errors=True)
+        if envelopes is not None:
+            envelopes.save_state(folder / STATE_FILE)
+        raise
+    bar.close()
+    runs = [records[i] for i in sorted(records)]
+    document = campaign_document(loaded, runs, campaign_inputs(loaded, specs))
+    document["kept"] = {runs[i]["id"]: why for i, why in kept.items()}
+    if envelopes is not None:
+        write_envelopes(folder / ENVELOPES_FILE, envelopes.table())
+        envelopes.save_state(folder / STATE_FILE)
+    if recording.enabled:
+        try:
+            target = folder / f"{name}.rrd"
+            table = envelopes.table() if envelopes is not None else None
+            write_envelope_recording(target, application_id(name), table)
+            document["recording"] = {"file": target.name, **file_entry(target)}
+        except (RuntimeError, OSError) as exc:  # the runs, results and report stand without it
+            document["recording_error"] = str(exc)
+    write_outputs(folder, document)
     render_run_pages(folder, jobs=jobs, missing_only=True)  # the workers rendered theirs
     render_campaign_page(folder)
     return CampaignOutcome(

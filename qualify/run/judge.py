@@ -36,6 +36,7 @@ from qualify.io.files import verified_run_file, write_json
 from qualify.plugins import loaded_plugins
 from qualify.processes import map_in_workers
 from qualify.run.executor import campaign_document, configuration_of, warm_up
+from qualify.run.keep import FULL, kept_runs
 from qualify.run.lock import folder_lock
 from qualify.run.worker import (
     BASELINE_FILE,
@@ -56,12 +57,16 @@ MAX_LISTED_CHANGES = 200  # verdict changes kept in a judgement's provenance ent
 @dataclass(frozen=True)
 class Judgement:
     """What ``judge`` did: verdict changes (one line each), the new verdict, how many runs
-    were simulated again because their signals were stored below the control rate."""
+    were simulated again (their signals stored below the control rate, or not kept), how
+    many of those kept no signals (the keep policy), and which runs the keep policy now
+    keeps without their detail being stored (``qualify run --resume`` stores it)."""
 
     changed: list[str]
     verdict: str
     verdict_before: str
     resimulated: int
+    unkept: int = 0
+    detail_missing: tuple[str, ...] = ()
 
 
 def definition(document: dict[str, Any]) -> dict[str, Any]:
@@ -140,7 +145,8 @@ def _full_rate(spec: dict[str, Any]) -> bool:
 
 def rejudge_run(spec: dict[str, Any], run_dir: str, old: dict[str, Any]) -> tuple[dict, bool]:
     """The run's record under its specification's criteria, and whether it was simulated
-    again (its stored signals being decimated, damaged, or missing a needed baseline)."""
+    again (its stored signals being decimated, damaged, missing a needed baseline, or not
+    kept: ``detail: summary``, :mod:`qualify.run.keep`)."""
     directory, data = Path(run_dir), spec["data"]
     judged = {"criteria_sha256": spec["criteria_sha256"]}
     if old.get("error"):  # the run did not complete: its criteria stay unevaluated
@@ -149,7 +155,8 @@ def rejudge_run(spec: dict[str, Any], run_dir: str, old: dict[str, Any]) -> tupl
     baseline_file = verified_run_file(directory, old, BASELINE_FILE)
     needs_baseline = any(c["metric"] == "surplus_suppression_pct" for c in data["criteria"])
     stored = (
-        _full_rate(spec)
+        old.get("detail", FULL) == FULL
+        and _full_rate(spec)
         and signals_file is not None
         and (not needs_baseline or baseline_file is not None)
     )
@@ -241,11 +248,22 @@ def _judge_locked(folder: Path, campaign_file: Path | None, jobs: int) -> Judgem
             "resimulated_runs": sum(again for _, again in outcomes),
         },
     ]
+    kept = kept_runs(
+        loaded.campaign.keep, loaded.campaign.seed, runs, [k.id for k in loaded.campaign.criteria]
+    )
+    document["kept"] = {runs[i]["id"]: why for i, why in kept.items()}
+    missing = tuple(runs[i]["id"] for i in kept if runs[i].get("detail", FULL) != FULL)
+    unkept = sum(r.get("detail", FULL) != FULL and not r.get("error") for r in runs)
     for key in ("recording", "recording_error"):  # the campaign's recording is not re-made
         if key in previous:
             document[key] = previous[key]
     write_outputs(folder, document)
     render_campaign_report(folder, jobs)
     return Judgement(
-        changed, document["verdict"], previous["verdict"], sum(again for _, again in outcomes)
+        changed,
+        document["verdict"],
+        previous["verdict"],
+        sum(again for _, again in outcomes),
+        unkept,
+        missing,
     )

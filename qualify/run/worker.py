@@ -41,8 +41,10 @@ from qualify.rig.analysis import (
     torque_readout_response,
     zero_order_hold,
 )
+from qualify.run.keep import FULL, SUMMARY, Detail
 from qualify.sim import Scenario, SimOptions, simulate
 from qualify.sim.simulate import sine_torque_reference
+from qualify.sinks.envelopes import contribution
 from qualify.sinks.layout import RECORDING_FILE
 from qualify.sinks.parquet import (
     BASELINE_FILE,
@@ -174,8 +176,17 @@ def execute_run(
     """Run one specification of ``campaign`` and write its files and its report page;
     returns the run record (never raises).
 
-    ``recording`` None or disabled writes no Rerun recording.
+    ``recording`` None or disabled writes no Rerun recording. ``spec["detail"]`` (the
+    fields of a :class:`~qualify.run.keep.Detail`; default: full) says whether the run
+    keeps its full detail (signals at the storage rate, baseline, recording, page) or only
+    its record (``detail: summary`` in it, and its signals at a low rate if asked).
+    With ``spec["envelope_every"]`` (samples per bin) the returned record carries the run's
+    envelope bins under ``_envelope`` (:func:`qualify.sinks.envelopes.contribution`; not
+    stored in result.json); with ``spec["envelope_only"]`` it only simulates the run and
+    returns those bins (:func:`envelope_only`), writing nothing.
     """
+    if spec.get("envelope_only"):
+        return envelope_only(spec)
     directory = Path(run_dir)
     start = time.perf_counter()
     timing: dict[str, float] = {}
@@ -183,6 +194,8 @@ def execute_run(
     flight: dict[str, np.ndarray] | None = None
     extra: dict[str, np.ndarray] = {}
     stored_every = 1
+    detail = Detail(**spec["detail"]) if spec.get("detail") else Detail(True)
+    bins = None
     record = record_header(spec)
     try:
         data = spec["data"]
@@ -209,26 +222,29 @@ def execute_run(
         if any(c["metric"] == "surplus_suppression_pct" for c in data["criteria"]):
             baseline = simulate(rig, OpenLoop(), scenario, options).signals
         timing["simulate_s"] = time.perf_counter() - start
+        judged = time.perf_counter()
         criteria = judge(data, signals, baseline, context)
+        verdict = worst_verdict([c["verdict"] for c in criteria])
+        response = frequency_response(data["criteria"], signals, context)
+        timing["judge_s"] = time.perf_counter() - judged
         stored = time.perf_counter()
-        if baseline is not None:
-            columns = ["time_s", "torque_ref_Nm", "torque_load_Nm", "torque_meas_Nm"]
-            rate = data["simulation"]["control_rate_Hz"]  # the baseline is stored at it
-            metadata = file_metadata("baseline", campaign, spec, columns, rate)
-            write_parquet(directory / BASELINE_FILE, baseline[columns], metadata)
-        rate = data["simulation"]["control_rate_Hz"]
-        stored_every = round(rate / (data["simulation"].get("storage_rate_Hz") or rate))
-        write_run_signals(directory, signals, campaign, spec, stored_every, flight)
-        if extra:
-            t = signals.time_s.to_numpy()
-            write_profile_channels(directory, t, extra, campaign, spec, stored_every)
+        full = detail.keeps(verdict)
+        if spec.get("envelope_every"):
+            bins = contribution(signals, spec["envelope_every"])
+        if full:
+            stored_every = _store_full(directory, data, spec, campaign, signals, baseline, flight)
+            if extra:
+                t = signals.time_s.to_numpy()
+                write_profile_channels(directory, t, extra, campaign, spec, stored_every)
+        elif detail.summary_every is not None:
+            write_run_signals(directory, signals, campaign, spec, detail.summary_every, flight)
         timing["store_s"] = time.perf_counter() - stored
         record.update(
-            verdict=worst_verdict([c["verdict"] for c in criteria]),
+            verdict=verdict,
             criteria=criteria,
             error=None,
             substeps=result.substeps,
-            frequency_response=frequency_response(data["criteria"], signals, context),
+            frequency_response=response,
         )
     except QualifyError as exc:
         record.update(error_record(spec, str(exc)))
@@ -236,7 +252,9 @@ def execute_run(
         last = traceback.extract_tb(exc.__traceback__)[-1]
         where = f"(at {Path(last.filename).name}:{last.lineno})"
         record.update(error_record(spec, f"{type(exc).__name__}: {exc} {where}"))
-    if recording is not None and recording.enabled:
+    full = detail.keeps(record["verdict"])
+    record["detail"] = FULL if full else SUMMARY
+    if full and recording is not None and recording.enabled:
         logged = time.perf_counter()
         try:
             write_run_recording(
@@ -258,14 +276,53 @@ def execute_run(
     }
     record["wall_s"] = time.perf_counter() - start
     record["timing"] = timing
-    try:  # from the signals in memory: the page is the one `qualify report` renders
-        charted = None
-        if signals is not None:  # the charted columns at the storage rate (not the whole table)
-            columns = {name: signals[name].to_numpy() for name in CHART_COLUMNS}
-            columns.update(flight or {})
-            charted = pd.DataFrame({name: v[::stored_every] for name, v in columns.items()})
-        render_run_page(directory.parent.parent, campaign, record, charted)
-    except Exception as exc:  # the run's results stand; `qualify report` can render it again
-        record["report_error"] = f"{type(exc).__name__}: {exc}"
+    if full:
+        rendered = time.perf_counter()
+        try:  # from the signals in memory: the page is the one `qualify report` renders
+            charted = None
+            if signals is not None:  # the charted columns at the storage rate (not the table)
+                columns = {name: signals[name].to_numpy() for name in CHART_COLUMNS}
+                columns.update(flight or {})
+                charted = pd.DataFrame({name: v[::stored_every] for name, v in columns.items()})
+            render_run_page(directory.parent.parent, campaign, record, charted)
+        except Exception as exc:  # the run's results stand; `qualify report` can render it again
+            record["report_error"] = f"{type(exc).__name__}: {exc}"
+        timing["report_s"] = time.perf_counter() - rendered
     write_json(directory / RESULT_FILE, record, durable=False)
+    if bins is not None:
+        record["_envelope"] = bins
     return record
+
+
+def envelope_only(spec: dict[str, Any]) -> dict[str, Any]:
+    """A finished run's envelope bins, simulated again (deterministic: the same numbers) for a
+    resumed campaign whose saved envelopes miss it; ``_envelope`` None if it cannot run."""
+    out = {"index": spec["index"], "inputs_sha256": spec["inputs_sha256"], "envelope_only": True}
+    try:
+        rig, controller, scenario, options, _ = build(spec["data"])
+        signals = simulate(rig, controller, scenario, options).signals
+        out["_envelope"] = contribution(signals, spec["envelope_every"])
+    except Exception:  # it ran once to a record; the envelopes go without it
+        out["_envelope"] = None
+    return out
+
+
+def _store_full(
+    directory: Path,
+    data: dict[str, Any],
+    spec: dict[str, Any],
+    campaign: str,
+    signals: pd.DataFrame,
+    baseline: pd.DataFrame | None,
+    flight: dict[str, np.ndarray] | None,
+) -> int:
+    """Write a kept run's signals at the storage rate (and its baseline at the control rate);
+    returns the storage's step in samples."""
+    rate = data["simulation"]["control_rate_Hz"]
+    if baseline is not None:  # stored at the control rate
+        columns = ["time_s", "torque_ref_Nm", "torque_load_Nm", "torque_meas_Nm"]
+        metadata = file_metadata("baseline", campaign, spec, columns, rate)
+        write_parquet(directory / BASELINE_FILE, baseline[columns], metadata)
+    stored_every = round(rate / (data["simulation"].get("storage_rate_Hz") or rate))
+    write_run_signals(directory, signals, campaign, spec, stored_every, flight)
+    return stored_every

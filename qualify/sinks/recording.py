@@ -47,6 +47,7 @@ from qualify.evaluate.criteria import PASS
 from qualify.io.files import atomic_path
 from qualify.jit import jit
 from qualify.sinks.decimation import mark_extremes
+from qualify.sinks.envelopes import STATISTICS
 from qualify.units import DEG_PER_RAD
 
 
@@ -238,6 +239,16 @@ def entity_rows(
     return keep[:rows], shown[:rows]
 
 
+ENVELOPE_VIEWS = {  # envelopes.parquet's signal -> (view name, factor from SI to the unit shown)
+    "torque_load_Nm": ("Envelope: T_L [Nm]", 1.0),
+    "torque_error_Nm": ("Envelope: T_L - T_r [Nm]", 1.0),
+    "theta_a_rad": ("Envelope: theta_a [deg]", DEG_PER_RAD),
+    "position_error_rad": ("Envelope: theta_a - theta_cmd [deg]", DEG_PER_RAD),
+    "u_V": ("Envelope: u [V]", 1.0),
+}
+ENVELOPE_RECORDING = "envelopes"  # the recording id of the campaign file's envelopes
+
+
 def blueprint() -> rrb.Blueprint:
     """The layout a reviewer starts from: tracking, errors against limits, internals."""
     return rrb.Blueprint(
@@ -274,6 +285,13 @@ def blueprint() -> rrb.Blueprint:
                     *(rrb.TimeSeriesView(name=n, origin=e) for e, n in FLIGHT_VIEWS.items()),
                     rrb.TimeSeriesView(name="Recorded channels", origin="/profile"),
                     name="Flight conditions",
+                ),
+                rrb.Tabs(
+                    *(
+                        rrb.TimeSeriesView(name=title, origin=f"/envelope/{name}")
+                        for name, (title, _) in ENVELOPE_VIEWS.items()
+                    ),
+                    name="Envelopes (the campaign's recording)",
                 ),
                 rrb.TextLogView(name="Criteria (worst points)", origin="/criteria"),
                 rrb.TextDocumentView(name="Run", origin="/meta/run"),
@@ -403,6 +421,32 @@ def write_blueprint(path: Path, application: str) -> None:
             rerun_bindings.save_blueprint(str(tmp), stream.to_native())
     finally:
         stream.disconnect()
+
+
+def write_envelope_recording(path: Path, application: str, envelopes: pd.DataFrame | None) -> None:
+    """The campaign's recording (atomically): its layout (:func:`blueprint`) and, as
+    recording ``envelopes``, each signal's min / p5 / p50 / p95 / max over the runs
+    (``envelopes.parquet``'s table; None: the layout alone). The runs' recordings stay in
+    their own files (``runs/<id>/recording.rrd``), opened with it by ``qualify view``."""
+    rerun_bindings.cleanup_if_forked_child()
+    with atomic_path(path) as tmp:
+        with rr.RecordingStream(application, recording_id=ENVELOPE_RECORDING) as rec:
+            rec.save(tmp, default_blueprint=blueprint())
+            rec.send_recording_name("envelopes over the runs")
+            for name, frame in () if envelopes is None else envelopes.groupby("signal"):
+                factor = ENVELOPE_VIEWS[name][1]
+                entity = f"/envelope/{name}"
+                statistics = list(STATISTICS)
+                rec.log(entity, rr.SeriesLines(names=statistics), static=True)
+                t_ns = np.round(frame.time_s.to_numpy() * 1e9).astype(np.int64)
+                rec.send_columns(
+                    entity,
+                    indexes=[rr.TimeColumn("time", duration=t_ns.astype("timedelta64[ns]"))],
+                    columns=rr.Scalars.columns(scalars=frame[statistics].to_numpy() * factor),
+                )
+        del rec
+        with contextlib.suppress(RuntimeError):
+            release_finished_recordings()
 
 
 def _log_contents(

@@ -361,9 +361,10 @@ def _rig_source(document: dict[str, Any]) -> str:
 
 
 def render_run_pages(folder: Path, jobs: int = 1, missing_only: bool = False) -> None:
-    """Every run's page (or only those not written yet), on ``jobs`` processes."""
+    """Every run's page (or only those not written yet), on ``jobs`` processes; a run that
+    kept no detail (``detail: summary``, :mod:`qualify.run.keep`) has none."""
     document = _results(folder)
-    runs = document["runs"]
+    runs = [r for r in document["runs"] if r.get("detail", "full") == "full"]
     if missing_only:
         runs = [r for r in runs if not (folder / "runs" / r["id"] / "index.html").is_file()]
     pages = [(folder, document["campaign"]["name"], r) for r in runs]
@@ -416,7 +417,8 @@ def _run_matrix(
     rows = []
     for i, r in enumerate(runs):
         by_id = {c["id"]: c for c in r.get("criteria", [])}
-        cells = [{"text": r["id"], "cls": "", "sort": None, "href": f"runs/{r['id']}/index.html"}]
+        page = f"runs/{r['id']}/index.html" if r.get("detail", "full") == "full" else None
+        cells = [{"text": r["id"], "cls": "", "sort": None, "href": page}]
         cells += [_parameter_cell(values[p][i]) for p in varying]
         cells.append({"text": r["verdict"], "cls": r["verdict"], "sort": None})
         for s in statistics:
