@@ -27,6 +27,7 @@ from qualify.sinks.report import render_campaign_page
 from qualify.sinks.values import number
 from scripts.find_browser import find_browser
 from tests.campaign_files import write_small
+from tests.large_results import grow, real_campaign
 
 FOUND = find_browser()
 ARTIFACTS = Path(__file__).resolve().parent.parent / "test-artifacts"
@@ -417,3 +418,55 @@ def test_a_constructed_dependence_is_named_with_its_rho(shipped: Path, tmp_path:
         f"PT-2 falls strongly as {j} moves away from its median {number(median_j)} either way "
         "(rank correlation with that distance -1.00;"
     ) in nodes
+
+
+def test_the_page_of_a_10000_run_campaign_loads_in_2_s_and_pages_filters_and_sorts(
+    tmp_path_factory, browser
+) -> None:
+    """The shipped Monte Carlo campaign's results grown to 10,000 runs (tests/large_results.py):
+    the page is loaded (its script has drawn the matrix) in under 2 s; the matrix shows 100 runs
+    at a time, pages on, filters by verdict and sorts by a criterion both ways."""
+    folder = real_campaign(tmp_path_factory.mktemp("large"))
+    document = grow(folder, 10_000)
+    render_campaign_page(folder)
+    page, problems = _open(browser, folder / "index.html", "report-10000-runs")
+    assert problems == []
+    loaded_ms = page.evaluate("performance.getEntriesByType('navigation')[0].loadEventEnd")
+    assert 0 < loaded_ms < 2000, loaded_ms
+    ids = [r["id"] for r in document["runs"]]
+
+    def shown() -> list[str]:
+        return page.locator("table#matrix tbody tr td:first-child").all_inner_texts()
+
+    def label() -> str:
+        return " ".join(page.locator("#page-label").inner_text().split())
+
+    assert shown() == ids[:100] and label() == "page 1 of 100 (10000 runs)"
+    page.click("#next")
+    assert shown() == ids[100:200] and label() == "page 2 of 100 (10000 runs)"
+    page.click("#prev")
+    assert shown() == ids[:100]
+    for verdict in ("fail", "error"):
+        page.select_option("#filter", verdict)
+        chosen = [r["id"] for r in document["runs"] if r["verdict"] == verdict]
+        assert 0 < document["counts"][verdict] == len(chosen)
+        assert shown() == chosen[:100]
+        assert label().endswith(f"({len(chosen)} runs)")
+    page.select_option("#filter", "all")
+    tt1 = {
+        r["id"]: next(c["value"] for c in r["criteria"] if c["id"] == "TT-1")
+        for r in document["runs"]
+    }
+    ascending = sorted((i for i in ids if tt1[i] is not None), key=tt1.get)
+    header = page.locator("table#matrix th", has_text="TT-1")
+    header.click()
+    assert shown() == ascending[:100]
+    header.click()
+    assert shown() == ascending[::-1][:100]
+    page.select_option("#filter", "fail")  # the filter keeps the order
+    failing = [i for i in ascending[::-1] if document["runs"][ids.index(i)]["verdict"] == "fail"]
+    assert shown() == failing[:100]
+    page.select_option("#filter", "all")
+    page.fill("#search", ids[4242])
+    assert shown() == [ids[4242]]
+    assert problems == []

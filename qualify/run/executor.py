@@ -397,7 +397,10 @@ def _execute(
     bar.close()
     runs = [records[i] for i in sorted(records)]
     document = campaign_document(loaded, runs, campaign_inputs(loaded, specs))
-    document["kept"] = {runs[i]["id"]: why for i, why in kept.items()}
+    document["kept"] = {
+        "policy": keep.model_dump(mode="json"),
+        "runs": {runs[i]["id"]: why for i, why in kept.items()},
+    }
     if envelopes is not None:
         write_envelopes(folder / ENVELOPES_FILE, envelopes.table())
         envelopes.save_state(folder / STATE_FILE)

@@ -251,7 +251,10 @@ def _judge_locked(folder: Path, campaign_file: Path | None, jobs: int) -> Judgem
     kept = kept_runs(
         loaded.campaign.keep, loaded.campaign.seed, runs, [k.id for k in loaded.campaign.criteria]
     )
-    document["kept"] = {runs[i]["id"]: why for i, why in kept.items()}
+    document["kept"] = {
+        "policy": loaded.campaign.keep.model_dump(mode="json"),
+        "runs": {runs[i]["id"]: why for i, why in kept.items()},
+    }
     missing = tuple(runs[i]["id"] for i in kept if runs[i].get("detail", FULL) != FULL)
     unkept = sum(r.get("detail", FULL) != FULL and not r.get("error") for r in runs)
     for key in ("recording", "recording_error"):  # the campaign's recording is not re-made

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import datetime as dt
 import functools
+import math
 import re
 from pathlib import Path
 from typing import Any
@@ -33,7 +34,11 @@ from qualify.evaluate.metrics import METRICS
 from qualify.io.files import atomic_write, read_json, sha256_of, verified_run_file
 from qualify.processes import map_in_workers
 from qualify.rig.params import Rig, idealisations
+from qualify.run.keep import ranked_sample
 from qualify.shipped import TEMPLATES
+from qualify.sinks.decimation import minmax_indices
+from qualify.sinks.envelopes import ENVELOPES_FILE, STATISTICS
+from qualify.sinks.envelopes import SIGNALS as ENVELOPED
 from qualify.sinks.layout import RECORDING_FILE, layout_file
 from qualify.sinks.parquet import SIGNALS_FILE
 from qualify.sinks.plots import PALETTE, Band, Chart, Series, histogram, render, scatter
@@ -50,6 +55,17 @@ from qualify.sinks.values import MISSING, number, setting, window_text
 from qualify.units import DEG_PER_RAD
 
 MANIFEST_ON_INDEX = 60
+MATRIX_PAGE_ROWS = 100  # rows of the run matrix on screen at a time
+DEVIATIONS_ON_INDEX = 200  # runs in error listed on the campaign page (the matrix filters all)
+ENVELOPE_CHARTS = {  # envelopes.parquet's signal -> (chart title, factor from SI to the unit shown)
+    "torque_load_Nm": ("Load torque T_L [Nm]", 1.0),
+    "torque_error_Nm": ("Torque error T_L - T_r [Nm]", 1.0),
+    "theta_a_rad": ("Actuator angle theta_a [deg]", DEG_PER_RAD),
+    "position_error_rad": ("Position error theta_a - theta_cmd [deg]", DEG_PER_RAD),
+    "u_V": ("Controller effort u [V]", 1.0),
+}
+ENVELOPE_POINTS = 200  # per series of an envelope chart (a page has five such charts)
+SCATTER_POINTS = 1000  # dots in a sensitivity scatter: the failing runs first, then a sample
 _VERDICT_WORDS = {
     PASS: "PASS: all criteria met",
     FAIL: "FAIL: criteria not met",
@@ -74,6 +90,7 @@ def _environment() -> jinja2.Environment:
         lstrip_blocks=True,
     )
     environment.filters["breakable"] = breakable
+    environment.policies["json.dumps_kwargs"] = {"sort_keys": True, "separators": (",", ":")}
     return environment
 
 
@@ -386,10 +403,16 @@ def _criterion_values(runs: list[dict[str, Any]], criterion: str) -> list[float 
     return values
 
 
-def _parameter_cell(value: Any) -> dict[str, Any]:
+def _parameter_cell(value: Any) -> tuple[str, float | None]:
+    """A parameter's text and, for a number, its sort key."""
     if isinstance(value, int | float) and not isinstance(value, bool):
-        return {"text": number(value), "cls": "num", "sort": repr(float(value))}
-    return {"text": "" if value is None else setting(value), "cls": "", "sort": None}
+        return number(value), float(value)
+    return ("" if value is None else setting(value)), None
+
+
+def _ascending(keys: list[float | None]) -> list[int]:
+    """The positions of the rows with a key, by increasing key (ties: run order)."""
+    return sorted((i for i, key in enumerate(keys) if key is not None), key=lambda i: (keys[i], i))
 
 
 def _run_matrix(
@@ -397,7 +420,14 @@ def _run_matrix(
 ) -> dict[str, Any]:
     """The run matrix: run, the parameters that vary (the matrix's), verdict, each criterion's
     value, then the dispersed (Monte Carlo) parameters, a group the reader can fold away.
-    Parameters with one value in every run (of several) are said once above the table."""
+    Parameters with one value in every run (of several) are said once above the table.
+
+    The page renders it from ``data`` (one page of rows at a time, filtered and sorted in
+    the browser): ``rows``, a row per run ``[verdict's first letter, has a page (0/1), cell,
+    ...]`` (every column's but the verdict's), a cell its text or, for a criterion the run
+    does not pass, ``[text, verdict]``; ``orders``, for each numeric column, the rows that
+    have a value by increasing value (so sorting is exact whatever the text shows; the page
+    puts the rows without one last, either way)."""
     names = sorted({k for r in runs for k in r.get("parameters", {})})
     values = {p: [r.get("parameters", {}).get(p) for r in runs] for p in names}
     common = [
@@ -414,24 +444,108 @@ def _run_matrix(
         + [{"header": f"{s['id']} [{s['unit']}]", "cls": "num"} for s in statistics]
         + [{"header": p, "cls": "dispersed"} for p in folded]
     )
-    rows = []
+    rows, keys = [], []
     for i, r in enumerate(runs):
         by_id = {c["id"]: c for c in r.get("criteria", [])}
-        page = f"runs/{r['id']}/index.html" if r.get("detail", "full") == "full" else None
-        cells = [{"text": r["id"], "cls": "", "sort": None, "href": page}]
-        cells += [_parameter_cell(values[p][i]) for p in varying]
-        cells.append({"text": r["verdict"], "cls": r["verdict"], "sort": None})
+        cells: list[Any] = [r["id"]]
+        row_keys: list[float | None] = [None]
+        for p in varying:
+            text, key = _parameter_cell(values[p][i])
+            cells.append(text)
+            row_keys.append(key)
         for s in statistics:
             c = by_id.get(s["id"])
             if c is None or c["value"] is None:
-                cls = f"num {ERROR}" if r["verdict"] == ERROR else "num"
-                cells.append({"text": MISSING, "cls": cls, "sort": "NaN"})
+                cells.append([MISSING, ERROR if r["verdict"] == ERROR else ""])
+                row_keys.append(None)
             else:
                 text = number(c["value"])
-                cells.append({"text": text, "cls": f"num {c['verdict']}", "sort": repr(c["value"])})
-        cells += [{**_parameter_cell(values[p][i]), "cls": "num dispersed"} for p in folded]
-        rows.append({"verdict": r["verdict"], "cells": cells})
-    return {"columns": columns, "rows": rows, "common": common, "dispersed": folded}
+                cells.append(text if c["verdict"] == PASS else [text, c["verdict"]])
+                row_keys.append(float(c["value"]))
+        for p in folded:
+            text, key = _parameter_cell(values[p][i])
+            cells.append(text)
+            row_keys.append(key)
+        rows.append([r["verdict"][0], int(r.get("detail", "full") == "full"), *cells])
+        keys.append(row_keys)
+    verdict_column = 1 + len(varying)
+    orders = {}
+    for k, column in enumerate(zip(*keys, strict=True) if keys else []):
+        if any(key is not None for key in column):
+            orders[str(k if k < verdict_column else k + 1)] = _ascending(list(column))
+    return {
+        "columns": columns,
+        "data": {
+            "rows": rows,
+            "orders": orders,
+            "page_size": MATRIX_PAGE_ROWS,
+            "verdict_column": verdict_column,
+        },
+        "common": common,
+        "dispersed": folded,
+    }
+
+
+def _envelope_charts(folder: Path, document: dict[str, Any]) -> list[str]:
+    """Each enveloped signal's min / p5 / p50 / p95 / max over the runs (envelopes.parquet),
+    with the worst run of each criterion overlaid from its stored signals (when it kept them)."""
+    path = folder / ENVELOPES_FILE
+    if not path.is_file():
+        return []
+    table = pd.read_parquet(path)
+    by_id = {r["id"]: r for r in document["runs"]}
+    worst: dict[str, list[str]] = {}  # run -> the criteria it is the worst of
+    for s in document["statistics"]:
+        run = by_id.get(s.get("worst_run") or "")
+        if run is not None and run.get("detail", "full") == "full":
+            worst.setdefault(run["id"], []).append(s["id"])
+    overlays = {}
+    for run_id in worst:
+        stored = verified_run_file(folder / "runs" / run_id, by_id[run_id], SIGNALS_FILE)
+        if stored is not None:
+            columns = sorted({c for e in ENVELOPED for c in (e.column, e.minus) if c} | {"time_s"})
+            overlays[run_id] = pd.read_parquet(stored, columns=columns)
+    charts = []
+    for e in ENVELOPED:
+        rows = table[table.signal == e.name]
+        if rows.empty:
+            continue
+        title, factor = ENVELOPE_CHARTS[e.name]
+        t = rows.time_s.to_numpy()
+        series = [
+            _thinned(t, rows[q].to_numpy() * factor, q, dashed=q in ("min", "max"), color=color)
+            for q, color in zip(
+                STATISTICS, ("#888888", "#5a7fb0", "#1f5fa8", "#5a7fb0", "#888888"), strict=True
+            )
+        ]
+        for k, (run_id, signals) in enumerate(overlays.items()):
+            values = signals[e.column].to_numpy()
+            if e.minus is not None:
+                values = values - signals[e.minus].to_numpy()
+            label = f"{run_id} (worst {', '.join(worst[run_id])})"
+            t_run = signals.time_s.to_numpy()
+            series.append(_thinned(t_run, values * factor, label, color=PALETTE[1 + k % 5]))
+        charts.append(
+            render(Chart(title, "time [s]", title.rsplit(" ", 1)[-1].strip("[]"), series))
+        )
+    return charts
+
+
+def _thinned(x: np.ndarray, y: np.ndarray, label: str, **style: Any) -> Series:
+    """A series of at most about :data:`ENVELOPE_POINTS` points, each bucket's extremes kept."""
+    keep = minmax_indices(y, max(3, math.ceil(2 * y.size / ENVELOPE_POINTS)))
+    return Series(x[keep], y[keep], label, **style)
+
+
+def _drawn(verdicts: list[str]) -> list[int]:
+    """The runs a scatter draws (all of at most :data:`SCATTER_POINTS`; else every run that
+    does not pass, then a deterministic sample of the others); rho is over every run."""
+    if len(verdicts) <= SCATTER_POINTS:
+        return list(range(len(verdicts)))
+    failing = [i for i, v in enumerate(verdicts) if v != PASS][:SCATTER_POINTS]
+    passing = [i for i, v in enumerate(verdicts) if v == PASS]
+    room = SCATTER_POINTS - len(failing)
+    return sorted(failing + [passing[k] for k in ranked_sample(0, len(passing), room, "scatter")])
 
 
 def _rho_cell(c: Correlation) -> str:
@@ -459,22 +573,24 @@ def _sensitivity(
             for r in runs
         ]
         correlations = [rank_correlation(p, metric, parameters[p], cells) for p in dispersed]
+        drawn = _drawn(verdicts)
+        shown = "" if len(drawn) == len(runs) else f" ({len(drawn)} of {len(runs)} runs drawn)"
         charts = []
         for correlation in correlations:
             x = parameters[correlation.parameter]
             groups = []
             for verdict, color in ((PASS, PALETTE[0]), (FAIL, PALETTE[1])):
                 chosen = [
-                    (float(a), float(b))
-                    for a, b, v in zip(x, metric, verdicts, strict=True)
-                    if v == verdict and a is not None and b is not None
+                    (float(x[i]), float(metric[i]))
+                    for i in drawn
+                    if verdicts[i] == verdict and x[i] is not None and metric[i] is not None
                 ]
                 if chosen:
                     xs, ys = (np.array(column) for column in zip(*chosen, strict=True))
                     groups.append(Series(xs, ys, f"{verdict} ({len(chosen)})", color=color))
             charts.append(
                 scatter(
-                    f"{s['id']}: rho {_rho_cell(correlation)}",
+                    f"{s['id']}: rho {_rho_cell(correlation)}{shown}",
                     correlation.parameter,
                     f"{s['metric']} [{s['unit']}]",
                     groups,
@@ -627,10 +743,15 @@ def render_campaign_page(folder: Path) -> Path:
         histograms=histograms,
         sensitivity=review,
         bode=_bode(document),
+        envelopes=_envelope_charts(folder, document),
+        envelope_sample=(document.get("kept") or {}).get("policy", {}).get("envelope_sample_runs"),
         idealisations=idealised,
         deviations=[
-            {"id": r["id"], "reason": _error_reason(r)} for r in runs if r["verdict"] == ERROR
+            {"id": r["id"], "reason": _error_reason(r), "page": r.get("detail", "full") == "full"}
+            for r in runs
+            if r["verdict"] == ERROR
         ],
+        deviations_listed=DEVIATIONS_ON_INDEX,
         configuration=configuration,
         manifest=manifest[:MANIFEST_ON_INDEX],
         manifest_more=len(manifest) > MANIFEST_ON_INDEX,

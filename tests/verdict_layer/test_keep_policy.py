@@ -142,7 +142,7 @@ def test_every_run_is_judged_and_only_the_kept_keep_their_detail(folders) -> Non
     assert sum(len(list(suite)) for suite in cases) == 16 * 2
     policy = KeepSpec(all_up_to=0, worst=2, sample=2)  # POLICY's selection
     kept = kept_runs(policy, 3, document["runs"], ["TT-2", "PT-2"])
-    assert set(document["kept"]) == {document["runs"][i]["id"] for i in kept}
+    assert set(document["kept"]["runs"]) == {document["runs"][i]["id"] for i in kept}
     assert 0 < len(kept) < 16 and any(r["verdict"] == "fail" for r in document["runs"])
     for run in document["runs"]:
         run_dir = folder / "runs" / run["id"]
@@ -151,9 +151,9 @@ def test_every_run_is_judged_and_only_the_kept_keep_their_detail(folders) -> Non
         for name in DETAIL_FILES:
             assert (run_dir / name).is_file() == full, (run["id"], name)
         assert (run_dir / "result.json").is_file()
-    assert set(json.loads((folders["everything"] / "results.json").read_text())["kept"]) == {
-        r["id"] for r in document["runs"]
-    }
+    assert set(
+        json.loads((folders["everything"] / "results.json").read_text())["kept"]["runs"]
+    ) == {r["id"] for r in document["runs"]}
 
 
 def test_the_kept_set_is_the_same_for_any_number_of_workers(folders) -> None:
@@ -184,7 +184,7 @@ def test_resume_restores_the_kept_set_and_the_detail(folders, tmp_path: Path) ->
     campaign.write_text(CAMPAIGN.format(keep=POLICY))
     main(["run", str(campaign), "--out", str(tmp_path), "--jobs", "2", "--resume"])
     again = json.loads((folder / "results.json").read_text())
-    assert again["kept"] == document["kept"]
+    assert again["kept"]["runs"] == document["kept"]["runs"]
     assert _numbers(folder) == _numbers(folders["policy"])
     for run in again["runs"]:
         for name in DETAIL_FILES:
