@@ -5,7 +5,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
 LOG    := $(VENV)/install.log
 
-.PHONY: qualify test bench lint format clean browser junit-schema mutate
+.PHONY: qualify test bench bench-scale lint format clean browser junit-schema mutate
 
 # pip's output goes to $(LOG), shown only when the set-up fails.
 $(STAMP): pyproject.toml
@@ -38,6 +38,10 @@ mutate: $(STAMP) junit-schema
 
 bench: $(STAMP)
 	$(PY) -m benchmarks.run
+
+# the shipped Monte Carlo campaign at 100 and 1000 runs (10,000 with QUALIFY_BENCH_10000=1)
+bench-scale: $(STAMP)
+	$(PY) -m benchmarks.monte_carlo_scale
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .

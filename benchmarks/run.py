@@ -30,13 +30,19 @@ Writes ``bench/results.json`` and prints a table. Measured now:
   ``length_scaling``: one run of 1, 10 and 100 s (best of three; ``*_first``: the first).
 - ``campaign_1000_runs_wall_s``: a 1000-run Monte Carlo of the 10 s case study on
   2 workers, Rerun at 1 kHz, signals stored at 1 kHz, results, JUnit and the
-  full HTML report, end to end, with the time split (about 6 GB of output).
+  full HTML report, end to end, with the time split; the default keep policy keeps
+  the detail (signals at 1 kHz, recording, page) of the failing, worst and sampled runs.
 - ``campaign_wall_s_by_runs``: the same campaign with 10, 100 and 1000 runs
   (wall time should grow linearly);
 - ``campaign_100``: a 100-run Monte Carlo of that case study on 2 workers,
   Rerun logging at 1 kHz and signals stored at 1 kHz: wall time, the time
   split into simulate / store / log (summed over runs), the recording's size
-  per simulated second.
+  per simulated second (of the runs that kept their detail: above 200 runs the
+  default keep policy keeps it for the failing, worst and sampled runs only).
+- ``monte_carlo_scale``: the shipped ``campaigns/monte_carlo.yaml`` grown to 100 and
+  1000 runs (and 10,000 with ``QUALIFY_BENCH_10000=1``), each in a fresh process: wall
+  time, bytes on disk, peak memory of the workers, cost per run by part
+  (``benchmarks/monte_carlo_scale.py``; written to ``bench/scale.json`` too).
 """
 
 from __future__ import annotations
@@ -163,12 +169,17 @@ def logged_campaign(count: int = 100) -> dict[str, float]:
             k: sum(r["timing"].get(k, 0.0) for r in runs)
             for k in ("simulate_s", "store_s", "log_s")
         }
-        sizes = [(folder / "runs" / r["id"] / "recording.rrd").stat().st_size for r in runs]
+        sizes = [  # the runs that kept their detail (the keep policy, above 200 runs)
+            (folder / "runs" / r["id"] / "recording.rrd").stat().st_size
+            for r in runs
+            if r["detail"] == "full"
+        ]
         measured = {
             "wall_s": wall,
             **split,
             "log_over_simulate": split["log_s"] / split["simulate_s"],
             "recording_bytes_per_simulated_s": statistics.mean(sizes) / DURATION_S,
+            "runs_keeping_detail": len(sizes),
             "campaign_recording_bytes": (folder / "bench-100.rrd").stat().st_size,
             "report_rerender_s": report_s,
         }
@@ -234,11 +245,13 @@ def report_1000() -> dict[str, float | None]:
         start = time.perf_counter()
         page = render_campaign_report(folder, jobs=2)
         wall = time.perf_counter() - start
+        runs = json.loads((folder / "results.json").read_text())["runs"]
+        kept = next(r["id"] for r in runs if r["detail"] == "full")
         return {
             "render_wall_s": wall,
             "render_per_run_ms": 1000 * wall / 1000,
             "index_html_bytes": page.stat().st_size,
-            "run_page_bytes": (folder / "runs" / "mc0000" / "index.html").stat().st_size,
+            "run_page_bytes": (folder / "runs" / kept / "index.html").stat().st_size,
             "index_load_in_chromium_s": _browser_load_s(page),
         }
 
@@ -296,6 +309,9 @@ def main() -> None:
     by_runs = {10: campaign_10, 100: campaign, 1000: campaign_1000}
     report = report_1000()
     dask = dask_overhead()
+    from benchmarks.monte_carlo_scale import default_counts, measure, print_table
+
+    scale = [measure(n) for n in default_counts()]
     from benchmarks.peers.compare import compare
     from benchmarks.scaling import MEMORY_RUNS, batch, length_scaling, worker_memory
 
@@ -316,6 +332,7 @@ def main() -> None:
         "campaign_1000_runs_wall_s": campaign_1000["wall_s"],
         "campaign_wall_s_by_runs": {str(n): c["wall_s"] for n, c in by_runs.items()},
         "report_1000": report,
+        "monte_carlo_scale": scale,
         "dask": dask,
         "peers": peers,
         "batch": batches,
@@ -375,6 +392,8 @@ def main() -> None:
         label = "one run of " + length.removesuffix("_first").replace("_", " ")
         label += ", first [s]" if length.endswith("_first") else " [s]"
         print(f"{label:<34} {wall:>12.3f}")
+    print()
+    print_table(scale)
     print()
     print(f"{'reference loop (10 s)':<38} {'wall [s]':>9} {'x slower':>9} {'agreement':>10}")
     for name, row in peers.items():
