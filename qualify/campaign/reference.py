@@ -119,9 +119,43 @@ campaign of more than `--max-runs` runs (100,000), or one whose workers need
 more memory than the machine has available, or (`run`) whose outputs need
 more than the free disk under `--out`, unless `--force`. The estimates come
 from measured constants (`qualify/campaign/cost.py`): about 320 bytes of
-memory per control period of a run, 5 bytes per stored value, 55 bytes per
-logged value (run and campaign recordings), 150 kB of pages per run; the disk
-estimate is checked to be within a factor of two of what a campaign writes.
+memory per control period of a run, 5 bytes per stored value, 27.5 bytes per
+logged value (a run's recording, its only copy), 150 kB of pages per run that
+keeps its detail and 6 kB for one that does not (the keep policy, below); the
+disk estimate is checked to be within a factor of two of what a campaign writes.
+
+## Which runs keep their detail (`keep:`)
+
+A run's *detail* is its full-rate `signals.parquet` (at the storage rate),
+`controller.parquet`, its Rerun recording and its page. Every run, whatever
+is kept, has its record in `results.json` (parameters, metrics, criteria,
+verdict, timing), `runs/<id>/spec.json` and `result.json`, its test case in
+`junit.xml`, and counts in the yields, the statistics, the histograms, the
+sensitivity review and the envelopes (their minimum and maximum over every run;
+their percentiles over every run up to `envelope_sample_runs`, a sample
+above). With the defaults a campaign of at most 200 runs (`all_up_to`)
+keeps every run's detail; a larger one keeps it for
+every failing or errored run (`failed`), the 5 worst runs of each criterion
+(`worst`: smallest margin, a metric without a finite value first, ties to
+the lower run index) and a sample of 10 runs (`sample`: the indices with the smallest
+SHA-256 of the seed and the index); the others keep their record, and their
+signals every n-th sample with `others_rate_Hz`. The shipped 120-run Monte
+Carlo campaign keeps everything; grown to 10,000 runs it keeps the detail of
+a few dozen.
+
+The kept set is a function of the seed and the runs' results alone (never of
+which worker finished first), so any `--jobs`, Dask and `--resume` give the
+same set; `results.json` says which runs kept their detail and why
+(`kept.runs`: `all`, `failed`, `worst:<criterion>`, `sample`) under which
+policy (`kept.policy`). The worst runs are known only when every run has
+finished: a passing run that turns out to be one of them runs again with its
+detail (the same numbers: a run is deterministic), at most `worst` runs per
+criterion. `qualify judge` judges every run: a run that kept no signals is
+simulated again to be judged, and `judge` says how many were; a run that the
+policy keeps under the new criteria but that has no stored detail is named,
+and `qualify run --resume` stores it.
+
+    keep: {all_up_to: 0, worst: 3, sample: 20, others_rate_Hz: 10}
 """
 
 
