@@ -42,7 +42,7 @@ Writes ``bench/results.json`` and prints a table. Measured now:
 - ``monte_carlo_scale``: the shipped ``campaigns/monte_carlo.yaml`` grown to 100 and
   1000 runs (and 10,000 with ``QUALIFY_BENCH_10000=1``), each in a fresh process: wall
   time, bytes on disk, peak memory of the workers, cost per run by part
-  (``benchmarks/monte_carlo_scale.py``; written to ``bench/scale.json`` too).
+  (``benchmarks/monte_carlo_scale.py``; ``make bench-scale`` runs it alone).
 """
 
 from __future__ import annotations
