@@ -39,6 +39,7 @@ FREQUENCY_HZ = 2.0
 OFFSET_NM = 0.25
 DROPPED = 4321  # the sample the CSV logger lost
 BENCH = {"loading_motor.inertia_kg_m2": 0.08, "sensors.torque.noise_std_Nm": 0.05}
+ROOT = Path(__file__).resolve().parent.parent
 AFTER_S = 0.2  # the criteria's window starts here (the controller's transient excluded)
 
 
@@ -422,3 +423,23 @@ def test_a_mapped_column_no_log_has_is_exit_2_one_some_logs_lack_is_their_runs_e
         r["id"]: r for r in json.loads((tmp_path / "out/bench/results.json").read_text())["runs"]
     }
     assert runs["rig-a"].get("error") is None and "no column 'Tmeas'" in runs["rig-b"]["error"]
+
+
+def test_a_measured_run_keeps_its_detail_under_a_policy_that_keeps_nothing_else(
+    tmp_path: Path,
+) -> None:
+    """The shipped bench campaign with `keep` set to keep no run's detail: the log's run
+    still keeps its signals, model check, page and recording, and says why."""
+    text = (ROOT / "campaigns" / "measured_bench.yaml").read_text()
+    text = text.replace("../rigs/seed_rig.yaml", str(ROOT / "rigs" / "seed_rig.yaml"))
+    text = text.replace("../logs/bench_chirp.csv", str(ROOT / "logs" / "bench_chirp.csv"))
+    campaign = tmp_path / "kept.yaml"
+    campaign.write_text(text + "keep: {all_up_to: 0, worst: 0, sample: 0, failed: false}\n")
+    assert main(["run", str(campaign), "--out", str(tmp_path / "out"), "--jobs", "1"]) == 0
+    folder = tmp_path / "out" / "measured-bench"
+    document = json.loads((folder / "results.json").read_text())
+    (run,) = document["runs"]
+    assert document["kept"]["runs"] == {run["id"]: ["measured"]}
+    assert run["detail"] == "full"
+    for name in ("signals.parquet", "model.parquet", "index.html", "recording.rrd"):
+        assert (folder / "runs" / run["id"] / name).is_file(), name
