@@ -598,13 +598,20 @@ def _campaign_rules(schema: dict[str, Any]) -> None:
             "then": {"properties": {"loads": {"properties": {LOAD_REFERENCE: False}}}},
         },
         {"if": given_in_json("loads", NON_EMPTY_MAPPING), "then": has_profiles},
-        {
-            "if": {"not": given_in_json("actuator", {"const": "locked"})},
-            "then": {"anyOf": [has_profiles, has_logs]},
+        # if/else, not anyOf or not: jsonschema writes their messages with the repr of the
+        # whole document, which for a YAML alias bomb takes minutes
+        {  # profiles or logs unless locked
+            "if": given_in_json("actuator", {"const": "locked"}),
+            "else": {"if": has_logs, "else": has_profiles},
         },
-        {
-            "if": {"not": {"anyOf": [has_profiles, has_logs]}},
-            "then": given_in_json("simulation", given_in_json("duration_s", {"type": "number"})),
+        {  # a duration when neither gives the runs a length
+            "if": has_profiles,
+            "else": {
+                "if": has_logs,
+                "else": given_in_json(
+                    "simulation", given_in_json("duration_s", {"type": "number"})
+                ),
+            },
         },
         {
             "if": some_criterion(given_in_json("metric", {"enum": double_ten})),
