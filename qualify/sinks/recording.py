@@ -33,8 +33,10 @@ point is an exact sample of the full-rate signal.
 from __future__ import annotations
 
 import contextlib
+import errno
 import json
 import os
+import shutil
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -444,11 +446,22 @@ def write_blueprint(path: Path, application: str) -> None:
         stream.disconnect()
 
 
+ENVELOPE_HEADROOM_BYTES = 8 << 20  # free disk the campaign recording asks for, at least
+
+
 def write_envelope_recording(path: Path, application: str, envelopes: pd.DataFrame | None) -> None:
     """The campaign's recording (atomically): its layout (:func:`blueprint`) and, as
     recording ``envelopes``, each signal's min / p5 / p50 / p95 / max over the runs
     (``envelopes.parquet``'s table; None: the layout alone). The runs' recordings stay in
-    their own files (``runs/<id>/recording.rrd``), opened with it by ``qualify view``."""
+    their own files (``runs/<id>/recording.rrd``), opened with it by ``qualify view``.
+
+    Raises OSError (ENOSPC) beforehand when the disk has less room than the file could take:
+    the SDK's file sink (0.41) blocks forever on a full disk instead of failing."""
+    size = 0 if envelopes is None else int(envelopes.memory_usage(deep=True).sum())
+    needed = max(ENVELOPE_HEADROOM_BYTES, 4 * size)
+    free = shutil.disk_usage(path.parent).free
+    if free < needed:
+        raise OSError(errno.ENOSPC, f"{free / 1e6:.1f} MB free, {needed / 1e6:.1f} MB needed", path)
     rerun_bindings.cleanup_if_forked_child()
     with atomic_path(path) as tmp:
         with rr.RecordingStream(application, recording_id=ENVELOPE_RECORDING) as rec:
