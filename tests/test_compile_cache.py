@@ -55,3 +55,42 @@ def test_an_edit_changes_the_key_only_where_compiled_code_can_see_it(
     with (copy / module).open("a") as handle:
         handle.write("\n# an edit\n")
     assert (source_hash(copy) != before) == changes
+
+
+def test_runs_of_every_kind_reach_one_compiled_loop(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The loop is compiled (or read from the cache) once for all built-in runs: input
+    tables that are read-only or strided (a constant speed broadcast over the run, a
+    command that is a view) reach it as the same array type, not a new signature that
+    numba compiles again for 20-40 s."""
+    import importlib
+
+    import numba
+    import numpy as np
+
+    from qualify.control import AdaptiveFuzzySlidingMode, OpenLoop
+    from qualify.profiles import FunctionProfile
+    from qualify.rig import Rig
+    from qualify.sim import Scenario, simulate
+
+    simulate_module = importlib.import_module("qualify.sim.simulate")  # not the function
+    signatures = set()
+    kernel_for = simulate_module.kernel_for
+
+    def spied(controller, friction):
+        kernel = kernel_for(controller, friction)
+
+        def run(*arguments):
+            signatures.add(tuple(numba.typeof(a) for a in arguments))
+            return kernel(*arguments)
+
+        return run
+
+    monkeypatch.setattr(simulate_module, "kernel_for", spied)
+    constant_speed = FunctionProfile(lambda t: (0.1 * t, 0.1, 0.0), 0.05)  # a scalar rate
+    read_only = np.zeros(1000)
+    read_only.flags.writeable = False
+    held = FunctionProfile(lambda t: (read_only[: t.size], 0.0, 0.0), 0.05)
+    simulate(Rig.ideal(), OpenLoop(), Scenario(actuator="prescribed", profile=constant_speed))
+    simulate(Rig.ideal(), OpenLoop(amplitude_V=1.0), Scenario(actuator="coupled", profile=held))
+    simulate(Rig(), AdaptiveFuzzySlidingMode(), Scenario(duration_s=0.05, actuator="locked"))
+    assert len(signatures) == 1

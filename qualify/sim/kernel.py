@@ -323,7 +323,7 @@ def _rk4_substep(
     x, h, qa, qb, qc, v_a, mode, th0, w0, th1, w1, th2, w2, p, f, k1, k2, k3, k4, xs
 ) -> None:
     """One RK4 step; q-axis input qa, qb, qc at its start, middle and end."""
-    n = x.shape[0]
+    n = N_STATES  # a compile-time constant: LLVM unrolls the loops
     derivatives(x, qa, v_a, mode, th0, w0, p, f, k1)
     for i in range(n):
         xs[i] = x[i] + 0.5 * h * k1[i]

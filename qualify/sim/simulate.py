@@ -315,12 +315,12 @@ def simulate(
         controller_record,
         LoopSettings(mode=mode, dt=dt, n_sub=n_sub, servo_every=servo_every),
         LoopInputs(
-            theta_cmd=theta_cmd,
-            reference_base=reference.base,
-            reference_gain=reference.gain,
-            prescribed_angle=prescribed_angle,
-            prescribed_speed=prescribed_speed,
-            noise=noise,
+            theta_cmd=_loop_table(theta_cmd),
+            reference_base=_loop_table(reference.base),
+            reference_gain=_loop_table(reference.gain),
+            prescribed_angle=_loop_table(prescribed_angle),
+            prescribed_speed=_loop_table(prescribed_speed),
+            noise=_loop_table(noise),
         ),
         controller_state,
         x,
@@ -347,6 +347,13 @@ def simulate(
         substeps=n_sub,
         controller_state=controller_state,
     )
+
+
+def _loop_table(table: np.ndarray) -> np.ndarray:
+    """``table`` as the one array type the compiled loop is built for: float64, C-ordered,
+    writeable (copied only if it is not). A read-only or strided table (a broadcast
+    constant, a column of a frame) would be a new signature, compiled for 20-40 s."""
+    return np.require(table, np.float64, ["C_CONTIGUOUS", "WRITEABLE"])
 
 
 def sensor_noise(rig: Rig, n_steps: int, seed: int) -> np.ndarray:
