@@ -7,7 +7,11 @@ at a directory named after a hash of the sources compiled code can depend on:
 every module that uses numba (or ``qualify.jit``) and every qualify module those
 import, transitively (found by reading their import lines). A change to any of
 them gives a fresh cache; a change elsewhere (campaigns, criteria, outputs, the
-command line) keeps it. Set NUMBA_CACHE_DIR yourself to override.
+command line) keeps it. Inside that directory a function is found by its place in
+the package (``qualify_sim`` for ``qualify/sim/``), not by numba's hash of its
+absolute path, so the same sources elsewhere (an installed wheel, another clone)
+read the code one of them compiled. Set NUMBA_CACHE_DIR yourself to override
+both (numba's own layout then applies).
 """
 
 from __future__ import annotations
@@ -15,8 +19,9 @@ from __future__ import annotations
 import hashlib
 import os
 import re
-import sys
 from pathlib import Path
+
+from numba.core import caching
 
 _PACKAGE = Path(__file__).resolve().parent
 _COMPILED = re.compile(r"^[ \t]*(?:from|import) (?:numba\b|qualify\.jit\b)", re.M)
@@ -65,14 +70,40 @@ def source_hash(package: Path = _PACKAGE) -> str:
     return digest.hexdigest()[:16]
 
 
+class PackageCacheLocator(caching.UserProvidedCacheLocator):
+    """Where numba caches one of qualify's compiled functions: the source-keyed directory,
+    in a folder named after the function's package (``qualify_sim``), wherever it is
+    installed. Other files' functions are left to numba's own locators."""
+
+    @classmethod
+    def from_function(cls, py_func, py_file):
+        if not Path(py_file).resolve().is_relative_to(_PACKAGE):
+            return None
+        return super().from_function(py_func, py_file)
+
+    @classmethod
+    def get_suitable_cache_subpath(cls, py_file: str) -> str:
+        return "_".join(Path(py_file).resolve().parent.relative_to(_PACKAGE.parent).parts)
+
+
+_LOCATORS = ",".join(
+    [f"{__name__}.PackageCacheLocator"]
+    + [c.__name__ for c in caching.CacheImpl._locator_classes]  # numba's own, after ours
+)
+
+
 def use_source_keyed_cache() -> None:
-    """Set numba's cache directory to ``<user cache>/qualify/numba-<source hash>``."""
+    """Set numba's cache directory to ``<user cache>/qualify/numba-<source hash>``, with
+    qualify's functions cached by their place in the package."""
     if "NUMBA_CACHE_DIR" in os.environ:
         return
     base = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache"))
-    cache_dir = str(base / "qualify" / f"numba-{source_hash()}")
-    os.environ["NUMBA_CACHE_DIR"] = cache_dir
-    if "numba" in sys.modules:  # imported before us: its config has been read already
-        from numba.core import config
+    settings = {
+        "NUMBA_CACHE_DIR": str(base / "qualify" / f"numba-{source_hash()}"),
+        "NUMBA_CACHE_LOCATOR_CLASSES": _LOCATORS,
+    }
+    os.environ.update(settings)
+    from numba.core import config  # imported above: numba has read its environment already
 
-        config.CACHE_DIR = cache_dir
+    config.CACHE_DIR = settings["NUMBA_CACHE_DIR"]
+    config.CACHE_LOCATOR_CLASSES = settings["NUMBA_CACHE_LOCATOR_CLASSES"]

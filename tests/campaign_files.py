@@ -4,6 +4,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
+# the campaigns the repository ships (make qualify runs them)
+SHIPPED = sorted((Path(__file__).resolve().parent.parent / "campaigns").glob("*.yaml"))
+
 SMALL = """\
 campaign:
   name: small

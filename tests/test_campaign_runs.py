@@ -18,7 +18,7 @@ from qualify.campaign.expand import expand
 from qualify.campaign.loader import load_campaign
 from qualify.cli import main
 from qualify.sim.signals import SIGNAL_NAMES
-from tests.campaign_files import write_small
+from tests.campaign_files import SHIPPED, write_small
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -177,7 +177,7 @@ def test_schema_and_reference_are_current(capsys) -> None:
     )
 
 
-@pytest.mark.parametrize("path", sorted((ROOT / "campaigns").glob("*.yaml")), ids=lambda p: p.stem)
+@pytest.mark.parametrize("path", SHIPPED, ids=lambda p: p.stem)
 def test_shipped_campaigns_validate(path: Path) -> None:
     assert main(["validate", str(path)]) == 0
 

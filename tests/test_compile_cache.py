@@ -94,3 +94,32 @@ def test_runs_of_every_kind_reach_one_compiled_loop(monkeypatch: pytest.MonkeyPa
     simulate(Rig.ideal(), OpenLoop(amplitude_V=1.0), Scenario(actuator="coupled", profile=held))
     simulate(Rig(), AdaptiveFuzzySlidingMode(), Scenario(duration_s=0.05, actuator="locked"))
     assert len(signatures) == 1
+
+
+def test_the_same_sources_elsewhere_read_the_compiled_code(tmp_path: Path) -> None:
+    """Two copies of the package at different paths (a clone and an installed wheel) share
+    the compiled code of the one that compiled first: numba's cache folders are named by
+    the package's modules, under the folder keyed by the sources' hash."""
+    import os
+    import subprocess
+    import sys
+
+    call = (
+        "from qualify.numerics import clamp; clamp(2.0, 1.0); "
+        "print(sum(clamp.stats.cache_hits.values()), sum(clamp.stats.cache_misses.values()))"
+    )
+    env = {k: v for k, v in os.environ.items() if not k.startswith("NUMBA_")}
+    env["XDG_CACHE_HOME"] = str(tmp_path / "cache")
+    counts = []
+    for copy_name in ("clone", "installed"):
+        shutil.copytree(PACKAGE, tmp_path / copy_name / "qualify")
+        env["PYTHONPATH"] = str(tmp_path / copy_name)
+        done = subprocess.run(
+            [sys.executable, "-c", call], env=env, cwd=tmp_path, capture_output=True, text=True
+        )
+        assert done.returncode == 0, done.stderr
+        counts.append(done.stdout.split())
+    assert counts == [["0", "1"], ["1", "0"]]  # compiled by the first, read by the second
+    (folder,) = (tmp_path / "cache" / "qualify").iterdir()
+    assert folder.name == f"numba-{source_hash(PACKAGE)}"
+    assert {p.name for p in folder.iterdir()} == {"qualify"}  # numerics.py's package

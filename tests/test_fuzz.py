@@ -29,11 +29,11 @@ from ruamel.yaml import YAML
 
 from qualify.campaign.json_schema import kinds_of
 from qualify.cli import main
+from tests.campaign_files import SHIPPED
 
 hypothesis_jsonschema = pytest.importorskip("hypothesis_jsonschema")
 
 ROOT = Path(__file__).resolve().parents[1]
-SHIPPED = sorted((ROOT / "campaigns").glob("*.yaml"))
 SCALE = max(1, int(os.environ.get("QUALIFY_FUZZ_SCALE", "1")))
 # A hang detector, not a speed test: a case takes milliseconds to a few tenths of a second;
 # the bound is generous for a loaded machine and can be raised (QUALIFY_FUZZ_DEADLINE_S).

@@ -20,12 +20,11 @@ from qualify.cli import main
 from tests import test_campaign_errors as errors
 from tests import test_hostile_inputs as hostile
 from tests import test_run_matrix as run_matrix
-from tests.campaign_files import write_small
+from tests.campaign_files import SHIPPED, write_small
 
 ROOT = Path(__file__).resolve().parents[1]
 SCHEMA = json.loads((ROOT / "schema" / "campaign.schema.json").read_text())
 VALIDATOR = Draft202012Validator(SCHEMA)
-SHIPPED = sorted((ROOT / "campaigns").glob("*.yaml"))
 # keywords whose subschemas are conditions or constraints on properties declared (and
 # described) beside them, not declarations of their own
 CONDITIONS = ("if", "then", "else", "not")

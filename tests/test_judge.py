@@ -12,10 +12,9 @@ from pathlib import Path
 import pytest
 
 from qualify.cli import main
-from tests.campaign_files import write_small
+from tests.campaign_files import SHIPPED, write_small
 
 ROOT = Path(__file__).resolve().parent.parent
-SHIPPED = sorted((ROOT / "campaigns").glob("*.yaml"))
 
 
 def _results(folder: Path) -> dict:
@@ -28,11 +27,10 @@ def _judged_values(document: dict) -> list:
 
 
 @pytest.fixture(scope="module")
-def shipped(tmp_path_factory) -> Path:
-    """Every shipped campaign, run once (no recordings: judge never reads them)."""
-    out = tmp_path_factory.mktemp("shipped")
-    argv = ["run", *map(str, SHIPPED), "--out", str(out), "--jobs", "2", "--no-rerun"]
-    assert main([*argv, "--exit-zero"]) == 0
+def shipped(shipped_results: Path, tmp_path_factory) -> Path:
+    """A copy of every shipped campaign's results (judge adds to each one's history)."""
+    out = tmp_path_factory.mktemp("judged") / "shipped"
+    shutil.copytree(shipped_results, out)
     return out
 
 

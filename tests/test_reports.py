@@ -26,7 +26,7 @@ from qualify.cli import main
 from qualify.sinks.report import render_campaign_page
 from qualify.sinks.values import number
 from scripts.find_browser import find_browser
-from tests.campaign_files import write_small
+from tests.campaign_files import SHIPPED, write_small
 from tests.large_results import grow, real_campaign
 
 FOUND = find_browser()
@@ -217,7 +217,6 @@ def test_run_page_from_the_worker_equals_the_page_rendered_from_stored_signals(
 
 # ------------------------------------------------------------------ the shipped campaigns' pages
 
-SHIPPED = sorted((Path(__file__).resolve().parent.parent / "campaigns").glob("*.yaml"))
 # a Python spelling in a text node: None, True, nan, a tuple or list repr, an exponent as
 # Python writes it (1e-05, 2e+06), a float's repr with all its digits (9 or more decimals)
 PYTHON = re.compile(
@@ -227,12 +226,9 @@ PYTHON = re.compile(
 
 
 @pytest.fixture(scope="module")
-def shipped(tmp_path_factory) -> Path:
-    """Every shipped campaign, run once (no recordings: the pages do not need them)."""
-    out = tmp_path_factory.mktemp("shipped")
-    argv = ["run", *map(str, SHIPPED), "--out", str(out), "--jobs", "2", "--no-rerun"]
-    assert main([*argv, "--exit-zero"]) == 0
-    return out
+def shipped(shipped_results: Path) -> Path:
+    """Every shipped campaign's results, as ``qualify run`` wrote them (read only here)."""
+    return shipped_results
 
 
 @pytest.fixture(scope="module")
