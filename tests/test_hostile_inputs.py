@@ -80,7 +80,7 @@ CASES = [
     (
         "yaml-nested-50000-deep",
         _text("campaign: {name: deep}\nseed: " + "[" * 50000 + "]" * 50000 + "\n"),
-        r"c\.yaml: invalid YAML: nested more deeply",
+        r"c\.yaml:2: invalid YAML: nested more deeply than 200 levels",
     ),
     (
         "yaml-nested-40-deep",

@@ -8,6 +8,7 @@ campaign file's folder.
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -74,6 +75,24 @@ class LoadedCampaign:
 MAX_YAML_BYTES = 1 << 20
 MAX_YAML_DEPTH = 32  # a campaign nests 6 levels (monte_carlo.dispersions.<path>.<field>)
 MAX_YAML_VALUES = 100_000  # a 2000-point matrix axis is 2000 values
+# '[' and '{' nested before the YAML reader sees them: it recurses a level at a time and took
+# 9 s to give up on 2000 levels (a campaign nests at most MAX_YAML_DEPTH)
+MAX_FLOW_DEPTH = 200
+_FLOW_BRACKET = re.compile(r"[\[\]{}]")
+
+
+def _too_deep_at(text: str) -> int | None:
+    """The line on which '[' and '{' first nest beyond MAX_FLOW_DEPTH, or None.
+
+    Brackets are counted wherever they are (a quoted or commented one too): a count
+    that errs high only for text of hundreds of unmatched brackets, never a campaign.
+    """
+    depth = 0
+    for match in _FLOW_BRACKET.finditer(text):
+        depth += 1 if match.group() in "[{" else -1
+        if depth > MAX_FLOW_DEPTH:
+            return text.count("\n", 0, match.start()) + 1
+    return None
 
 
 def _read_yaml(path: Path) -> Any:
@@ -84,7 +103,14 @@ def _read_yaml(path: Path) -> Any:
         size = path.stat().st_size
         if size > MAX_YAML_BYTES:
             raise CampaignError(f"{path}: {size} bytes; a campaign or rig file has at most 1 MB")
-        document = yaml.load(path.read_text(encoding="utf-8"))
+        text = path.read_text(encoding="utf-8")
+        line = _too_deep_at(text)
+        if line is not None:
+            raise CampaignError(
+                f"{path}:{line}: invalid YAML: nested more deeply than {MAX_FLOW_DEPTH} "
+                f"levels (a campaign nests at most {MAX_YAML_DEPTH})"
+            )
+        document = yaml.load(text)
     except MarkedYAMLError as exc:
         mark = exc.problem_mark or exc.context_mark
         line = mark.line + 1 if mark is not None else 1
