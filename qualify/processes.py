@@ -4,6 +4,7 @@ children that die with their parent even when it is killed outright (Linux)."""
 from __future__ import annotations
 
 import ctypes
+import gc
 import multiprocessing
 import signal
 import sys
@@ -25,6 +26,10 @@ def die_with_parent() -> None:
 def _worker_started() -> None:
     die_with_parent()
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the parent's to handle
+    # What the worker inherited (modules, the compiled kernel: a few hundred thousand
+    # objects) lives as long as it does: the garbage collector need not walk it on every
+    # full collection, which took 5-10 % of a run, nor write to its shared pages.
+    gc.freeze()
 
 
 @contextmanager

@@ -369,7 +369,7 @@ def _execute(
         return [
             (
                 {
-                    **asdict(s),
+                    **vars(s),  # the fields as they are: asdict's deep copy cost 1-2 ms a run
                     "detail": asdict(details[s.index]),
                     "envelope_every": every,
                     "envelope_only": only,

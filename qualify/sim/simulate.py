@@ -363,8 +363,9 @@ def sensor_noise(rig: Rig, n_steps: int, seed: int) -> np.ndarray:
     stds[NOISE_MOTOR_CURRENT] = stds[NOISE_ACTUATOR_CURRENT] = rig.sensors.current.noise_std_A
     if not np.any(stds > 0.0):
         return np.zeros((N_NOISE, 0))
-    rng = np.random.default_rng(seed)
-    return stds[:, None] * rng.standard_normal((N_NOISE, n_steps))
+    table = np.random.default_rng(seed).standard_normal((N_NOISE, n_steps))
+    table *= stds[:, None]  # in place: a second table of this size cost as much as the draws
+    return table
 
 
 def _torque_reference(

@@ -115,7 +115,10 @@ class EnvelopeAccumulator:
         if self.slots and bins:  # bins: 0 when no run gave signals (all errored or measured)
             with warnings.catch_warnings():  # a bin no sampled run reached: NaN, said once here
                 warnings.simplefilter("ignore", RuntimeWarning)
-                quantiles = np.nanpercentile(self.first, [5.0, 50.0, 95.0], axis=0)
+                # the same numbers; nanpercentile goes bin by bin (1 s for 500 x 5000)
+                gaps = np.isnan(self.first).any()
+                quantile = np.nanpercentile if gaps else np.percentile
+                quantiles = quantile(self.first, [5.0, 50.0, 95.0], axis=0)
         frames = []
         for k, s in enumerate(SIGNALS):
             reached = np.isfinite(self.low[k])
