@@ -162,16 +162,20 @@ def _memberships(
     nearest = math.floor((x - c0) * inverse_spacing + 0.5)
     nearest = min(max(nearest, 0), sets - 1)
     d = (x - (c0 + nearest * spacing)) * inverse_sigma
-    mu[at + nearest] = 1.0
+    # views that start at 0 and indices from 0 up: the compiler drops numba's
+    # negative-index wraparound (10 % of the AFSMC loop with it)
+    input_mu = mu[at : at + sets]
+    input_mu[nearest] = 1.0
     total = 1.0
     up = math.exp(min(d * r - 0.5 * r * r, 700.0))
     factor = up
     value = 1.0
-    for j in range(nearest + 1, sets):
+    above = input_mu[nearest + 1 :]
+    for j in range(above.shape[0]):
         value *= factor
         factor *= decay
         value = value if value > 1e-300 else 0.0
-        mu[at + j] = value
+        above[j] = value
         total += value
     factor = decay / up
     value = 1.0
@@ -179,7 +183,7 @@ def _memberships(
         value *= factor
         factor *= decay
         value = value if value > 1e-300 else 0.0
-        mu[at + j] = value
+        input_mu[j] = value
         total += value
     return 1.0 / total
 
@@ -227,18 +231,20 @@ def fuzzy_basis(
             scratch,
             at,
         )
-    # rules are ordered with the first input varying fastest
+    # rules are ordered with the first input varying fastest (views, as in _memberships)
     n1 = inputs[0].sets
     n2 = inputs[1].sets if n_inputs > 1 else 1
     n3 = inputs[2].sets if n_inputs > 2 else 1
-    first, second, third = memberships_at, memberships_at + MAX_SETS, memberships_at + 2 * MAX_SETS
-    r = xi_at
+    first = scratch[memberships_at : memberships_at + MAX_SETS]
+    second = scratch[memberships_at + MAX_SETS : memberships_at + 2 * MAX_SETS]
+    third = scratch[memberships_at + 2 * MAX_SETS : memberships_at + 3 * MAX_SETS]
+    basis = scratch[xi_at : xi_at + n1 * n2 * n3]
     for j3 in range(n3):
         for j2 in range(n2):
-            outer = scratch[second + j2] * scratch[third + j3] * normalisation
+            outer = second[j2] * third[j3] * normalisation
+            row = basis[(j3 * n2 + j2) * n1 : (j3 * n2 + j2 + 1) * n1]
             for j1 in range(n1):
-                scratch[r] = scratch[first + j1] * outer
-                r += 1
+                row[j1] = first[j1] * outer
 
 
 @jit
