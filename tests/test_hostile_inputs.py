@@ -383,6 +383,53 @@ def test_a_full_disk_is_one_line_leaves_no_temporary_file_and_resumes(
     assert len(document["runs"]) == 6 and document["counts"]["error"] == 0
 
 
+def test_a_run_recording_on_a_full_disk_is_an_error_not_a_hang(tmp_path: Path, small_disk) -> None:
+    """The SDK's own file sink (0.41) blocked forever when the disk filled as it wrote (and
+    raised a RuntimeError of its own on a full one): a run's recording is made in memory
+    and written by qualify, which fails with ENOSPC, in time, and leaves nothing."""
+    import errno
+    import os
+    import threading
+
+    import pandas as pd
+
+    from qualify.sinks.recording import RecordingOptions, write_run_recording
+
+    mount, _ = small_disk
+    campaign = write_small(tmp_path, runs=1)
+    assert main(["run", str(campaign), "--out", str(tmp_path / "out"), "--no-rerun"]) in (0, 1)
+    run_dir = next((tmp_path / "out" / "small" / "runs").iterdir())
+    record = json.loads((run_dir / "result.json").read_text())
+    spec = json.loads((run_dir / "spec.json").read_text())
+    signals = pd.read_parquet(run_dir / "signals.parquet")
+    filler = os.open(mount / "filler", os.O_WRONLY | os.O_CREAT)
+    try:
+        while os.write(filler, b"\0" * 65536):
+            pass
+    except OSError:
+        pass
+    finally:
+        os.close(filler)
+    outcome: list[BaseException | None] = []
+
+    def write() -> None:
+        try:
+            target = mount / "run" / "recording.rrd"
+            write_run_recording(
+                target, "qualify-small", record, spec, signals, 1000.0, RecordingOptions()
+            )
+            outcome.append(None)
+        except BaseException as exc:  # what the worker would report as recording_error
+            outcome.append(exc)
+
+    writer = threading.Thread(target=write, daemon=True)
+    writer.start()
+    writer.join(timeout=60)
+    assert outcome, "writing a recording to a full disk did not return within 60 s"
+    assert isinstance(outcome[0], OSError) and outcome[0].errno == errno.ENOSPC
+    assert not (mount / "run").exists() or not list((mount / "run").iterdir())  # no .tmp
+
+
 def test_confine_keeps_every_read_inside_the_campaigns_folder(tmp_path: Path, capsys) -> None:
     inside = tmp_path / "campaign"
     inside.mkdir()

@@ -49,7 +49,7 @@ import rerun_bindings
 
 from qualify.evaluate.baseline import BaselineBand
 from qualify.evaluate.criteria import PASS
-from qualify.io.files import atomic_path
+from qualify.io.files import atomic_path, atomic_write
 from qualify.jit import jit
 from qualify.sinks.decimation import mark_extremes
 from qualify.sinks.envelopes import STATISTICS
@@ -399,22 +399,26 @@ def write_run_recording(
     of the same application id opened with it.
     """
     rerun_bindings.cleanup_if_forked_child()  # a forked worker forgets its parent's streams
-    with atomic_path(path) as tmp:
-        with rr.RecordingStream(application, recording_id=record["id"]) as rec:
-            rerun_bindings.save(path=str(tmp), default_blueprint=None, recording=rec.to_native())
-            series = {**(flight or {}), **{f"extra:{k}": v for k, v in (extra or {}).items()}}
-            _log_contents(rec, record, spec, signals, control_rate_Hz, options, series)
-            if signals is not None:
-                for cid, band in (bands or {}).items():
-                    _log_band(rec, cid, band, signals, options)
-        # The SDK keeps a dropped stream (two threads and its buffers, ~4 MB a run
-        # here) until asked to clean up, and cleans up only streams nobody
-        # references; a worker writes thousands of recordings. A worker forked from
-        # a process that still holds a live stream cannot flush that one, and the
-        # clean-up then fails; this run's file is complete anyway.
-        del rec
-        with contextlib.suppress(RuntimeError):
-            release_finished_recordings()
+    # Recorded in memory and written by qualify: the SDK's file sink (0.41) blocks forever
+    # on a full disk, where this write fails with ENOSPC like any other.
+    with rr.RecordingStream(application, recording_id=record["id"]) as rec:
+        storage = rerun_bindings.memory_recording(recording=rec.to_native())
+        series = {**(flight or {}), **{f"extra:{k}": v for k, v in (extra or {}).items()}}
+        _log_contents(rec, record, spec, signals, control_rate_Hz, options, series)
+        if signals is not None:
+            for cid, band in (bands or {}).items():
+                _log_band(rec, cid, band, signals, options)
+        data = storage.drain_as_bytes()
+        rec.disconnect()  # else the memory sink keeps the stream's two threads alive
+    # The SDK keeps a dropped stream (two threads and its buffers, ~4 MB a run
+    # here) until asked to clean up, and cleans up only streams nobody
+    # references; a worker writes thousands of recordings. A worker forked from
+    # a process that still holds a live stream cannot flush that one, and the
+    # clean-up then fails; this run's data is complete anyway.
+    del rec, storage
+    with contextlib.suppress(RuntimeError):
+        release_finished_recordings()
+    atomic_write(path, lambda handle: handle.write(data), durable=False)
 
 
 def release_finished_recordings() -> None:
