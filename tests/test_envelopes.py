@@ -15,7 +15,6 @@ from rerun.chunk import RrdReader
 from qualify.cli import main
 from qualify.run.keep import ranked_sample
 from qualify.sinks.envelopes import SIGNALS, EnvelopeAccumulator, contribution
-from qualify.sinks.recording import ENVELOPE_VIEWS
 
 S = len(SIGNALS)
 
@@ -162,10 +161,10 @@ def test_the_campaign_recording_holds_the_envelopes(spread: Path) -> None:
         batch = chunk.to_record_batch()
         if "Scalars:scalars" in batch.schema.names:
             logged[chunk.entity_path] = np.array(batch.column("Scalars:scalars").to_pylist())
-    for name, (_, factor) in ENVELOPE_VIEWS.items():
-        rows = table[table.signal == name]
+    for signal, factor in zip(SIGNALS, (1.0, 1.0, 180 / np.pi, 180 / np.pi, 1.0), strict=True):
+        rows = table[table.signal == signal.name]
         expected = rows[["min", "p5", "p50", "p95", "max"]].to_numpy() * factor
-        np.testing.assert_array_equal(logged[f"/envelope/{name}"], expected)
+        np.testing.assert_array_equal(logged[f"/envelope/{signal.name}"], expected)
 
 
 def test_no_run_with_signals_gives_empty_envelopes() -> None:

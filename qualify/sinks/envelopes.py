@@ -28,23 +28,48 @@ import numpy as np
 import pandas as pd
 
 from qualify.io.files import atomic_write
+from qualify.units import DEG_PER_RAD
 
 
 class EnvelopeSignal(NamedTuple):
-    """A signal enveloped: its name (with its SI unit), the column, minus another column."""
+    """A signal enveloped: its name (with its SI unit), the column, minus another column,
+    and how the report and the recording show it: what it is, its symbol, the unit shown
+    and the factor from the SI unit to it."""
 
     name: str
     column: str
-    minus: str | None = None
+    minus: str | None
+    what: str
+    symbol: str
+    unit: str
+    factor: float
+
+    @property
+    def label(self) -> str:
+        """The symbol and the unit shown, e.g. ``theta_a [deg]``."""
+        return f"{self.symbol} [{self.unit}]"
 
 
 SIGNALS = (
-    EnvelopeSignal("torque_load_Nm", "torque_load_Nm"),
-    EnvelopeSignal("torque_error_Nm", "torque_load_Nm", "torque_ref_Nm"),
-    EnvelopeSignal("theta_a_rad", "theta_a_rad"),
-    EnvelopeSignal("position_error_rad", "theta_a_rad", "theta_cmd_rad"),
-    EnvelopeSignal("u_V", "u_V"),
+    EnvelopeSignal("torque_load_Nm", "torque_load_Nm", None, "Load torque", "T_L", "Nm", 1.0),
+    EnvelopeSignal(
+        "torque_error_Nm", "torque_load_Nm", "torque_ref_Nm", "Torque error", "T_L - T_r", "Nm", 1.0
+    ),
+    EnvelopeSignal(
+        "theta_a_rad", "theta_a_rad", None, "Actuator angle", "theta_a", "deg", DEG_PER_RAD
+    ),
+    EnvelopeSignal(
+        "position_error_rad",
+        "theta_a_rad",
+        "theta_cmd_rad",
+        "Position error",
+        "theta_a - theta_cmd",
+        "deg",
+        DEG_PER_RAD,
+    ),
+    EnvelopeSignal("u_V", "u_V", None, "Controller effort", "u", "V", 1.0),
 )
+BY_NAME = {s.name: s for s in SIGNALS}
 STATISTICS = ("min", "p5", "p50", "p95", "max")
 ENVELOPES_FILE = "envelopes.parquet"
 STATE_FILE = ".envelopes-state.npz"  # the accumulator while the campaign runs (for --resume)

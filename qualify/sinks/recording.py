@@ -52,7 +52,8 @@ from qualify.evaluate.criteria import PASS
 from qualify.io.files import atomic_path, atomic_write
 from qualify.jit import jit
 from qualify.sinks.decimation import mark_extremes
-from qualify.sinks.envelopes import STATISTICS
+from qualify.sinks.envelopes import BY_NAME, STATISTICS
+from qualify.sinks.envelopes import SIGNALS as ENVELOPED
 from qualify.units import DEG_PER_RAD
 
 
@@ -257,13 +258,6 @@ def entity_rows(
     return keep[:rows], shown[:rows]
 
 
-ENVELOPE_VIEWS = {  # envelopes.parquet's signal -> (view name, factor from SI to the unit shown)
-    "torque_load_Nm": ("Envelope: T_L [Nm]", 1.0),
-    "torque_error_Nm": ("Envelope: T_L - T_r [Nm]", 1.0),
-    "theta_a_rad": ("Envelope: theta_a [deg]", DEG_PER_RAD),
-    "position_error_rad": ("Envelope: theta_a - theta_cmd [deg]", DEG_PER_RAD),
-    "u_V": ("Envelope: u [V]", 1.0),
-}
 ENVELOPE_RECORDING = "envelopes"  # the recording id of the campaign file's envelopes
 
 
@@ -306,8 +300,10 @@ def blueprint() -> rrb.Blueprint:
                 ),
                 rrb.Tabs(
                     *(
-                        rrb.TimeSeriesView(name=title, origin=f"/envelope/{name}")
-                        for name, (title, _) in ENVELOPE_VIEWS.items()
+                        rrb.TimeSeriesView(
+                            name=f"Envelope: {s.label}", origin=f"/envelope/{s.name}"
+                        )
+                        for s in ENVELOPED
                     ),
                     name="Envelopes (the campaign's recording)",
                 ),
@@ -472,7 +468,7 @@ def write_envelope_recording(path: Path, application: str, envelopes: pd.DataFra
             rec.save(tmp, default_blueprint=blueprint())
             rec.send_recording_name("envelopes over the runs")
             for name, frame in () if envelopes is None else envelopes.groupby("signal"):
-                factor = ENVELOPE_VIEWS[name][1]
+                factor = BY_NAME[name].factor
                 entity = f"/envelope/{name}"
                 statistics = list(STATISTICS)
                 rec.log(entity, rr.SeriesLines(names=statistics), static=True)

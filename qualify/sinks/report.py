@@ -59,13 +59,6 @@ from qualify.units import DEG_PER_RAD
 MANIFEST_ON_INDEX = 60
 MATRIX_PAGE_ROWS = 100  # rows of the run matrix on screen at a time
 DEVIATIONS_ON_INDEX = 200  # runs in error listed on the campaign page (the matrix filters all)
-ENVELOPE_CHARTS = {  # envelopes.parquet's signal -> (chart title, factor from SI to the unit shown)
-    "torque_load_Nm": ("Load torque T_L [Nm]", 1.0),
-    "torque_error_Nm": ("Torque error T_L - T_r [Nm]", 1.0),
-    "theta_a_rad": ("Actuator angle theta_a [deg]", DEG_PER_RAD),
-    "position_error_rad": ("Position error theta_a - theta_cmd [deg]", DEG_PER_RAD),
-    "u_V": ("Controller effort u [V]", 1.0),
-}
 ENVELOPE_POINTS = 200  # per series of an envelope chart (a page has five such charts)
 SCATTER_POINTS = 1000  # dots in a sensitivity scatter: the failing runs first, then a sample
 _VERDICT_WORDS = {
@@ -574,7 +567,7 @@ def _envelope_charts(folder: Path, document: dict[str, Any]) -> list[str]:
         rows = table[table.signal == e.name]
         if rows.empty:
             continue
-        title, factor = ENVELOPE_CHARTS[e.name]
+        title, factor = f"{e.what} {e.label}", e.factor
         t = rows.time_s.to_numpy()
         series = [
             _thinned(t, rows[q].to_numpy() * factor, q, dashed=q in ("min", "max"), color=color)
