@@ -443,3 +443,26 @@ def test_a_measured_run_keeps_its_detail_under_a_policy_that_keeps_nothing_else(
     assert run["detail"] == "full"
     for name in ("signals.parquet", "model.parquet", "index.html", "recording.rrd"):
         assert (folder / "runs" / run["id"] / name).is_file(), name
+
+
+def test_resuming_a_measured_campaign_simulates_nothing_for_the_envelopes(
+    tmp_path: Path, monkeypatch
+) -> None:
+    """A run judged on a rig log gives no envelopes (they are the simulated runs'): resumed
+    without the envelopes' saved state (a campaign killed before it saved one), it is not
+    simulated again to give them."""
+    import qualify.run.worker as worker
+    from qualify.sinks.envelopes import STATE_FILE
+
+    text = (ROOT / "campaigns" / "measured_bench.yaml").read_text()
+    text = text.replace("../rigs/seed_rig.yaml", str(ROOT / "rigs" / "seed_rig.yaml"))
+    text = text.replace("../logs/bench_chirp.csv", str(ROOT / "logs" / "bench_chirp.csv"))
+    campaign = tmp_path / "bench.yaml"
+    campaign.write_text(text)
+    argv = ["run", str(campaign), "--out", str(tmp_path / "out"), "--jobs", "1", "--no-rerun"]
+    assert main(argv) == 0
+    (tmp_path / "out" / "measured-bench" / STATE_FILE).unlink()
+    asked = []
+    monkeypatch.setattr(worker, "envelope_only", lambda spec: asked.append(spec["index"]))
+    assert main([*argv, "--resume"]) == 0
+    assert asked == []

@@ -49,6 +49,7 @@ from qualify.sinks.envelopes import (
     STATE_FILE,
     EnvelopeAccumulator,
     bin_size,
+    enveloped,
     write_envelopes,
 )
 from qualify.sinks.layout import RECORDING_FILE, layout_file
@@ -334,7 +335,10 @@ def _execute(
             continue
         records[spec.index] = done
         if envelopes is not None and spec.index not in envelopes.included:
-            missing.append(spec)
+            if enveloped(spec.data):
+                missing.append(spec)
+            else:  # a rig log's run: nothing to simulate again, as when it ran
+                envelopes.included[spec.index] = spec.inputs_sha256
     skipped = len(records)
     bar = tqdm(
         total=len(specs), initial=skipped, unit="run", desc=name, disable=not progress, leave=False

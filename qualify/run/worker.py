@@ -47,7 +47,7 @@ from qualify.rig.analysis import (
 from qualify.run.keep import FULL, SUMMARY, Detail
 from qualify.sim import Scenario, SimOptions, simulate
 from qualify.sim.simulate import sine_torque_reference
-from qualify.sinks.envelopes import contribution
+from qualify.sinks.envelopes import contribution, enveloped
 from qualify.sinks.layout import RECORDING_FILE
 from qualify.sinks.parquet import (
     BASELINE_FILE,
@@ -261,7 +261,7 @@ def execute_run(
         timing["judge_s"] = time.perf_counter() - judged
         stored = time.perf_counter()
         full = detail.keeps(verdict)
-        if spec.get("envelope_every") and not data.get("measured"):  # envelopes: simulated
+        if spec.get("envelope_every") and enveloped(data):
             bins = contribution(signals, spec["envelope_every"])
         if full:
             stored_every = _store_full(directory, data, spec, campaign, signals, baseline, flight)

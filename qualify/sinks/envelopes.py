@@ -75,6 +75,12 @@ ENVELOPES_FILE = "envelopes.parquet"
 STATE_FILE = ".envelopes-state.npz"  # the accumulator while the campaign runs (for --resume)
 
 
+def enveloped(data: dict) -> bool:
+    """Whether a run of this specification data contributes to the envelopes: a simulated
+    run does, a run judged on a rig log (``measured``) does not."""
+    return not data.get("measured")
+
+
 def bin_size(control_rate_Hz: float, envelope_rate_Hz: float) -> int:
     """Samples per time bin."""
     return max(1, round(control_rate_Hz / envelope_rate_Hz))
