@@ -39,7 +39,8 @@ def test_percentiles_of_runs_equal_to_their_index_are_known() -> None:
 def test_the_envelopes_are_numpy_percentiles_and_extremes_in_any_order() -> None:
     rng = np.random.default_rng(7)
     runs = {i: _bins(rng, 30) for i in range(40)}
-    sample = ranked_sample(5, 40, 15, "envelopes")  # percentiles over 15 of the 40 runs
+    ids = [f"r{i}" for i in range(40)]
+    sample = ranked_sample(5, ids, 15, "envelopes")  # percentiles over 15 of the 40 runs
     tables = []
     for order in (list(range(40)), list(rng.permutation(40)), list(range(39, -1, -1))):
         accumulator = EnvelopeAccumulator(sample, 0.01)

@@ -142,8 +142,9 @@ keeps every run's detail; a larger one keeps it for every run judged on a
 rig log (`measured`: always; the envelopes are the simulated runs' only),
 every failing or errored run (`failed`), the 5 worst runs of each criterion
 (`worst`: smallest margin, a metric without a finite value first, ties to
-the lower run index) and a sample of 10 runs (`sample`: the indices with the smallest
-SHA-256 of the seed and the index); the others keep their record, and their
+the lower run index) and a sample of 10 runs (`sample`: the runs with the smallest
+SHA-256 of the seed and the run id, so that runs added beside them can take a
+place in the sample but not reshuffle it); the others keep their record, and their
 signals every n-th sample with `others_rate_Hz`. The shipped 120-run Monte
 Carlo campaign keeps everything; grown to 10,000 runs it keeps the detail of
 a few dozen.

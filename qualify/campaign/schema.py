@@ -191,7 +191,7 @@ class KeepSpec(StrictModel):
     sample: Annotated[int, Field(ge=0, le=10_000)] = Field(
         10,
         description="A deterministic sample of this many runs (chosen from the seed and the "
-        "run indices alone) keeps its detail.",
+        "run ids alone) keeps its detail.",
     )
     others_rate_Hz: Positive | None = Field(
         None,

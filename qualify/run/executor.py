@@ -316,12 +316,11 @@ def _execute(
     keep = loaded.campaign.keep
     _prepare_folder(folder, resume)
     rate = loaded.campaign.simulation.control_rate_Hz
-    plan = planned_details(keep, loaded.campaign.seed, len(specs), rate)
+    ids = [s.id for s in specs]  # in index order
+    plan = planned_details(keep, loaded.campaign.seed, ids, rate)
     envelopes = None
     if keep.envelopes:
-        sample = ranked_sample(
-            loaded.campaign.seed, len(specs), keep.envelope_sample_runs, "envelopes"
-        )
+        sample = ranked_sample(loaded.campaign.seed, ids, keep.envelope_sample_runs, "envelopes")
         every = bin_size(rate, keep.envelope_rate_Hz)
         envelopes = EnvelopeAccumulator(sample, every / rate)
         if resume:

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import hashlib
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -23,16 +24,18 @@ from qualify.evaluate.criteria import PASS
 FULL, SUMMARY = "full", "summary"  # a run record's ``detail``
 
 
-def ranked_sample(seed: int, count: int, size: int, salt: str) -> list[int]:
-    """``size`` run indices out of ``count``, the same for any order of the runs: the indices
-    with the smallest SHA-256 of (seed, salt, index), in increasing order."""
-    if size >= count:
-        return list(range(count))
+def ranked_sample(seed: int, ids: Sequence[str], size: int, salt: str) -> list[int]:
+    """The positions in ``ids`` of ``size`` runs: those with the smallest SHA-256 of (seed,
+    salt, run id), in increasing order. The same runs for any order of ``ids``, and a run
+    stays in the sample when runs are added beside it (an axis value, more draws) unless one
+    of them ranks before it, as its seed stays its own (run ids, not indices)."""
+    if size >= len(ids):
+        return list(range(len(ids)))
 
-    def priority(index: int) -> bytes:
-        return hashlib.sha256(f"{seed}:{salt}:{index}".encode()).digest()
+    def priority(position: int) -> bytes:
+        return hashlib.sha256(f"{seed}:{salt}:{ids[position]}".encode()).digest()
 
-    return sorted(sorted(range(count), key=priority)[:size])
+    return sorted(sorted(range(len(ids)), key=priority)[:size])
 
 
 @dataclass(frozen=True)
@@ -62,12 +65,16 @@ def keeps_everything(keep: Any, runs: int) -> bool:
     return runs <= keep.all_up_to
 
 
-def planned_details(keep: Any, seed: int, runs: int, control_rate_Hz: float) -> dict[int, Detail]:
-    """Each run index's :class:`Detail` as known before any run: every run full in a small
-    campaign, the sample full, the others full if they fail (``keep.failed``)."""
+def planned_details(
+    keep: Any, seed: int, ids: Sequence[str], control_rate_Hz: float
+) -> dict[int, Detail]:
+    """Each run index's :class:`Detail` as known before any run (``ids``: the run ids in
+    index order): every run full in a small campaign, the sample full, the others full if
+    they fail (``keep.failed``)."""
+    runs = len(ids)
     if keeps_everything(keep, runs):
         return dict.fromkeys(range(runs), Detail(True))
-    sampled = set(ranked_sample(seed, runs, keep.sample, "keep"))
+    sampled = set(ranked_sample(seed, ids, keep.sample, "keep"))
     every = summary_every(keep, control_rate_Hz)
     return {
         i: Detail(True) if i in sampled else Detail(False, keep.failed, every) for i in range(runs)
@@ -110,6 +117,6 @@ def kept_runs(
     for criterion in criteria:
         for index in worst_runs(records, criterion, keep.worst):
             reasons.setdefault(index, []).append(f"worst:{criterion}")
-    for index in ranked_sample(seed, len(records), keep.sample, "keep"):
-        reasons.setdefault(index, []).append("sample")
+    for position in ranked_sample(seed, [r["id"] for r in records], keep.sample, "keep"):
+        reasons.setdefault(records[position]["index"], []).append("sample")
     return dict(sorted(reasons.items()))

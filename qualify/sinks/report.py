@@ -602,7 +602,8 @@ def _drawn(verdicts: list[str]) -> list[int]:
     failing = [i for i, v in enumerate(verdicts) if v != PASS][:SCATTER_POINTS]
     passing = [i for i, v in enumerate(verdicts) if v == PASS]
     room = SCATTER_POINTS - len(failing)
-    return sorted(failing + [passing[k] for k in ranked_sample(0, len(passing), room, "scatter")])
+    chosen = ranked_sample(0, [str(i) for i in passing], room, "scatter")
+    return sorted(failing + [passing[k] for k in chosen])
 
 
 def _rho_cell(c: Correlation) -> str:

@@ -79,7 +79,7 @@ def test_the_kept_set_is_failures_worst_and_sample_whatever_the_order() -> None:
         _record(i, "fail" if m < 0 else "pass", {"A": m, "B": 1 - m}) for i, m in enumerate(margins)
     ]
     kept = kept_runs(keep, 11, records, ["A", "B"])
-    sample = ranked_sample(11, 10, 3, "keep")
+    sample = [records[p]["index"] for p in ranked_sample(11, [r["id"] for r in records], 3, "keep")]
     expected = {2} | {2, 4} | {0, 3} | set(sample)
     assert set(kept) == expected
     assert kept[2][:2] == ["failed", "worst:A"] and "worst:B" in kept[0]
@@ -87,11 +87,24 @@ def test_the_kept_set_is_failures_worst_and_sample_whatever_the_order() -> None:
     reversed_kept = kept_runs(keep, 11, records[::-1], ["A", "B"])
     assert reversed_kept == kept
     # planned before any run: the sample full, every other run full only if it fails
-    plan = planned_details(keep, 11, 10, 10_000.0)
+    plan = planned_details(keep, 11, [r["id"] for r in records], 10_000.0)
     assert {i for i, d in plan.items() if d.full} == set(sample)
     assert all(
         plan[i].keeps("fail") and not plan[i].keeps("pass") for i in set(range(10)) - set(sample)
     )
+
+
+def test_a_sampled_run_stays_sampled_when_an_axis_grows() -> None:
+    """The sample ranks run ids, not indices: runs added beside the others (a controller
+    first in the matrix, so every index moves) can only take a place in the sample, never
+    bring an old run in or push one out but by ranking before it."""
+    before = [f"{c}-mc{d:04d}" for c in ("afsmc", "smc") for d in range(300)]
+    after = [f"{c}-mc{d:04d}" for c in ("pid", "afsmc", "smc") for d in range(300)]
+    old = {before[p] for p in ranked_sample(7, before, 10, "keep")}
+    new = {after[p] for p in ranked_sample(7, after, 10, "keep")}
+    assert new - old <= {i for i in after if i.startswith("pid-")}
+    assert len(old - new) == len(new - old)
+    assert old & new  # some of the old sample stays (6 of 10 here)
 
 
 def test_a_small_campaign_keeps_every_run() -> None:
