@@ -317,7 +317,8 @@ def _execute(
     _prepare_folder(folder, resume)
     rate = loaded.campaign.simulation.control_rate_Hz
     ids = [s.id for s in specs]  # in index order
-    plan = planned_details(keep, loaded.campaign.seed, ids, rate)
+    measured = [s.index for s in specs if s.data.get("measured")]  # judged on rig logs
+    plan = planned_details(keep, loaded.campaign.seed, ids, rate, measured)
     envelopes = None
     if keep.envelopes:
         sample = ranked_sample(loaded.campaign.seed, ids, keep.envelope_sample_runs, "envelopes")

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import hashlib
 import math
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -66,15 +66,20 @@ def keeps_everything(keep: Any, runs: int) -> bool:
 
 
 def planned_details(
-    keep: Any, seed: int, ids: Sequence[str], control_rate_Hz: float
+    keep: Any,
+    seed: int,
+    ids: Sequence[str],
+    control_rate_Hz: float,
+    measured: Collection[int] = (),
 ) -> dict[int, Detail]:
     """Each run index's :class:`Detail` as known before any run (``ids``: the run ids in
-    index order): every run full in a small campaign, the sample full, the others full if
-    they fail (``keep.failed``)."""
+    index order; ``measured``: the indices of runs judged on a rig log): every run full in a
+    small campaign, a rig log's run and the sample full, the others full if they fail
+    (``keep.failed``)."""
     runs = len(ids)
     if keeps_everything(keep, runs):
         return dict.fromkeys(range(runs), Detail(True))
-    sampled = set(ranked_sample(seed, ids, keep.sample, "keep"))
+    sampled = set(ranked_sample(seed, ids, keep.sample, "keep")) | set(measured)
     every = summary_every(keep, control_rate_Hz)
     return {
         i: Detail(True) if i in sampled else Detail(False, keep.failed, every) for i in range(runs)

@@ -214,8 +214,6 @@ def execute_run(
     overlay: dict[str, np.ndarray] = {}  # its model signals, shown over the log's
     stored_every = 1
     detail = Detail(**spec["detail"]) if spec.get("detail") else Detail(True)
-    if spec["data"].get("measured"):  # a rig log's run is the evidence: always kept whole
-        detail = Detail(True)
     bins = None
     record = record_header(spec)
     try:

@@ -92,6 +92,12 @@ def test_the_kept_set_is_failures_worst_and_sample_whatever_the_order() -> None:
     assert all(
         plan[i].keeps("fail") and not plan[i].keeps("pass") for i in set(range(10)) - set(sample)
     )
+    # a run judged on a rig log is the evidence: planned full, and kept for that reason
+    log_run = min(set(range(10)) - set(sample))
+    plan = planned_details(keep, 11, [r["id"] for r in records], 10_000.0, [log_run])
+    assert {i for i, d in plan.items() if d.full} == set(sample) | {log_run}
+    records[log_run]["measured"] = {"name": "bench"}
+    assert "measured" in kept_runs(keep, 11, records, ["A", "B"])[log_run]
 
 
 def test_a_sampled_run_stays_sampled_when_an_axis_grows() -> None:
