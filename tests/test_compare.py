@@ -303,13 +303,17 @@ def test_default_out_and_refusals(small, tmp_path: Path, monkeypatch, capsys) ->
         ([str(tmp_path / "nowhere"), str(small["a"])], "no results.json here"),
         ([str(small["a"]), str(small["again"]), "--out", str(small["again"])], "campaign folder"),
         ([str(small["a"]), str(small["again"]), "--out", str(small["a"] / "runs")], "inside"),
+        # the folder above A: its index.html is the reports' index, not a comparison's
+        ([str(small["a"]), str(small["again"]), "--out", str(small["a"].parent)], "index.html"),
         ([str(small["a"]), str(small["again"]), "--margin-tolerance", "-1"], "--margin-tolerance"),
         ([str(small["a"]), str(small["again"]), "--run-pages", "-1"], "--run-pages"),
     ):
         before = sorted(p.relative_to(small["a"]) for p in small["a"].rglob("*"))
+        index = (small["a"].parent / "index.html").read_bytes()
         assert main(["compare", *argv]) == 2
         assert message in capsys.readouterr().err
         assert sorted(p.relative_to(small["a"]) for p in small["a"].rglob("*")) == before
+        assert (small["a"].parent / "index.html").read_bytes() == index
     document["format_version"] = 2
     del document["statistics"]
     (old / "results.json").write_text(json.dumps(document))
