@@ -15,7 +15,7 @@ rig:
 simulation:
   storage_rate_Hz: 200            # keep 200 Hz signals on disk (2 MB a run at 1 kHz); criteria use 10 kHz
 logging:
-  rate_Hz: 100                    # Rerun at 100 Hz, peaks kept (min/max): 0.5 MB a run instead of 4.8
+  rate_Hz: 100                    # Rerun at 100 Hz, peaks kept (min/max): 1.1 MB a run, 8.9 at 1 kHz
 
 actuator: coupled
 profiles:
