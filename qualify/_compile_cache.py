@@ -88,19 +88,28 @@ class PackageCacheLocator(caching.UserProvidedCacheLocator):
 
 _LOCATORS = ",".join(
     [f"{__name__}.PackageCacheLocator"]
-    + [c.__name__ for c in caching.CacheImpl._locator_classes]  # numba's own, after ours
+    + [f"{c.__module__}.{c.__qualname__}" for c in caching.CacheImpl._locator_classes]
 )
+
+
+_KEYED_BY = "QUALIFY_NUMBA_CACHE_KEY"  # set with the settings below: they are qualify's
 
 
 def use_source_keyed_cache() -> None:
     """Set numba's cache directory to ``<user cache>/qualify/numba-<source hash>``, with
-    qualify's functions cached by their place in the package."""
-    if "NUMBA_CACHE_DIR" in os.environ:
+    qualify's functions cached by their place in the package.
+
+    A NUMBA_CACHE_DIR the user set is left alone; one a qualify process exported (to its
+    workers, or to another copy of qualify it started) is replaced by this copy's own.
+    """
+    if "NUMBA_CACHE_DIR" in os.environ and _KEYED_BY not in os.environ:
         return
+    key = source_hash()
     base = Path(os.environ.get("XDG_CACHE_HOME", Path.home() / ".cache"))
     settings = {
-        "NUMBA_CACHE_DIR": str(base / "qualify" / f"numba-{source_hash()}"),
+        "NUMBA_CACHE_DIR": str(base / "qualify" / f"numba-{key}"),
         "NUMBA_CACHE_LOCATOR_CLASSES": _LOCATORS,
+        _KEYED_BY: key,
     }
     os.environ.update(settings)
     from numba.core import config  # imported above: numba has read its environment already

@@ -304,7 +304,7 @@ def test_default_out_and_refusals(small, tmp_path: Path, monkeypatch, capsys) ->
         ([str(small["a"]), str(small["again"]), "--out", str(small["again"])], "campaign folder"),
         ([str(small["a"]), str(small["again"]), "--out", str(small["a"] / "runs")], "inside"),
         # the folder above A: its index.html is the reports' index, not a comparison's
-        ([str(small["a"]), str(small["again"]), "--out", str(small["a"].parent)], "index.html"),
+        ([str(small["a"]), str(small["again"]), "--out", str(small["a"].parent)], "reports"),
         ([str(small["a"]), str(small["again"]), "--margin-tolerance", "-1"], "--margin-tolerance"),
         ([str(small["a"]), str(small["again"]), "--run-pages", "-1"], "--run-pages"),
     ):

@@ -112,7 +112,8 @@ def test_the_same_sources_elsewhere_read_the_compiled_code(tmp_path: Path) -> No
     env["XDG_CACHE_HOME"] = str(tmp_path / "cache")
     counts = []
     for copy_name in ("clone", "installed"):
-        shutil.copytree(PACKAGE, tmp_path / copy_name / "qualify")
+        # new modification times, as a clone or an install has
+        shutil.copytree(PACKAGE, tmp_path / copy_name / "qualify", copy_function=shutil.copy)
         env["PYTHONPATH"] = str(tmp_path / copy_name)
         done = subprocess.run(
             [sys.executable, "-c", call], env=env, cwd=tmp_path, capture_output=True, text=True
@@ -123,3 +124,29 @@ def test_the_same_sources_elsewhere_read_the_compiled_code(tmp_path: Path) -> No
     (folder,) = (tmp_path / "cache" / "qualify").iterdir()
     assert folder.name == f"numba-{source_hash(PACKAGE)}"
     assert {p.name for p in folder.iterdir()} == {"qualify"}  # numerics.py's package
+
+
+def test_a_cache_folder_exported_by_qualify_is_rekeyed_one_set_by_the_user_is_kept(
+    tmp_path: Path,
+) -> None:
+    """A qualify process exports its cache folder to what it starts; another copy of qualify
+    started from it (other sources) must not read that folder's code, while a folder the
+    user chose stays theirs."""
+    import os
+    import subprocess
+    import sys
+
+    show = "import qualify.jit, os; print(os.environ['NUMBA_CACHE_DIR'])"
+    base = {k: v for k, v in os.environ.items() if not k.startswith(("NUMBA_", "QUALIFY_"))}
+    base["XDG_CACHE_HOME"] = str(tmp_path / "cache")
+    exported = {**base, "NUMBA_CACHE_DIR": str(tmp_path / "other"), "QUALIFY_NUMBA_CACHE_KEY": "0"}
+    chosen = {**base, "NUMBA_CACHE_DIR": str(tmp_path / "mine")}
+    seen = []
+    for env in (exported, chosen):
+        done = subprocess.run(
+            [sys.executable, "-c", show], env=env, cwd=tmp_path, capture_output=True, text=True
+        )
+        assert done.returncode == 0, done.stderr
+        seen.append(done.stdout.strip())
+    own = tmp_path / "cache" / "qualify" / f"numba-{source_hash(PACKAGE)}"
+    assert seen == [str(own), str(tmp_path / "mine")]

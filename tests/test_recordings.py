@@ -297,13 +297,13 @@ def test_a_worker_releases_each_recording_it_writes(campaign_folder: Path, tmp_p
     signals = pd.read_parquet(run_dir / "signals.parquet")
     spec = json.loads((run_dir / "spec.json").read_text())
 
-    def write(index: int) -> None:
+    def write(index: int, table: pd.DataFrame = signals) -> None:
         write_run_recording(
             tmp_path / f"again-{index}" / "recording.rrd",
             "qualify-logged",
             {**run, "id": f"again-{index}"},
             spec,
-            signals,
+            table,
             1000.0,
             RecordingOptions(),
         )
@@ -315,6 +315,11 @@ def test_a_worker_releases_each_recording_it_writes(campaign_folder: Path, tmp_p
     before = threads()
     for index in range(1, 6):
         write(index)
+    assert threads() == before
+    for index in range(6, 9):  # one that fails half-way releases its stream as well
+        with pytest.raises(KeyError):
+            write(index, signals.drop(columns=["torque_load_Nm"]))
+    write(9)
     assert threads() == before
     reader = RrdReader(tmp_path / "again-5" / "recording.rrd")
     assert reader.recordings()[0].recording_id == "again-5"

@@ -630,10 +630,10 @@ def compare_folders(
                 f"{folder}, a campaign folder being compared, which compare never writes: "
                 "choose a folder outside both"
             )
-    if (out / "index.html").exists() and not (out / COMPARISON_FILE).exists():
+    if out.is_dir() and any((p / "results.json").is_file() for p in out.iterdir()):
         raise ComparisonError(
-            f"--out {out}: it holds an index.html that is not a comparison's (a reports "
-            "folder's index, say), which compare would replace: choose another folder"
+            f"--out {out}: it holds campaign folders (a reports folder), whose index.html "
+            "compare would replace: choose another folder"
         )
     comparison = compare_documents(
         a, b, margin_tolerance_pct, (str(folder_a.resolve()), str(folder_b.resolve()))

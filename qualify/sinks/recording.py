@@ -399,13 +399,15 @@ def write_run_recording(
     # on a full disk, where this write fails with ENOSPC like any other.
     with rr.RecordingStream(application, recording_id=record["id"]) as rec:
         storage = rerun_bindings.memory_recording(recording=rec.to_native())
-        series = {**(flight or {}), **{f"extra:{k}": v for k, v in (extra or {}).items()}}
-        _log_contents(rec, record, spec, signals, control_rate_Hz, options, series)
-        if signals is not None:
-            for cid, band in (bands or {}).items():
-                _log_band(rec, cid, band, signals, options)
-        data = storage.drain_as_bytes()
-        rec.disconnect()  # else the memory sink keeps the stream's two threads alive
+        try:
+            series = {**(flight or {}), **{f"extra:{k}": v for k, v in (extra or {}).items()}}
+            _log_contents(rec, record, spec, signals, control_rate_Hz, options, series)
+            if signals is not None:
+                for cid, band in (bands or {}).items():
+                    _log_band(rec, cid, band, signals, options)
+            data = storage.drain_as_bytes()
+        finally:  # else the memory sink keeps the stream, its two threads and its data
+            rec.disconnect()
     # The SDK keeps a dropped stream (two threads and its buffers, ~4 MB a run
     # here) until asked to clean up, and cleans up only streams nobody
     # references; a worker writes thousands of recordings. A worker forked from
