@@ -334,11 +334,8 @@ def _execute(
             pending.append(spec)
             continue
         records[spec.index] = done
-        if envelopes is not None and spec.index not in envelopes.included:
-            if enveloped(spec.data):
-                missing.append(spec)
-            else:  # a rig log's run: nothing to simulate again, as when it ran
-                envelopes.included[spec.index] = spec.inputs_sha256
+        if envelopes is not None and spec.index not in envelopes.included and enveloped(spec.data):
+            missing.append(spec)
     skipped = len(records)
     bar = tqdm(
         total=len(specs), initial=skipped, unit="run", desc=name, disable=not progress, leave=False
