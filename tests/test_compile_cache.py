@@ -3,13 +3,23 @@ an edit there gives a fresh cache, an edit elsewhere keeps the compiled kernel."
 
 from __future__ import annotations
 
+import importlib
+import os
 import shutil
+import subprocess
+import sys
 from pathlib import Path
 
+import numba
+import numpy as np
 import pytest
 
 import qualify
 from qualify._compile_cache import compiled_sources, source_hash
+from qualify.control import AdaptiveFuzzySlidingMode, OpenLoop
+from qualify.profiles import FunctionProfile
+from qualify.rig import Rig
+from qualify.sim import Scenario, simulate
 
 PACKAGE = Path(qualify.__file__).resolve().parent
 
@@ -62,16 +72,6 @@ def test_runs_of_every_kind_reach_one_compiled_loop(monkeypatch: pytest.MonkeyPa
     tables that are read-only or strided (a constant speed broadcast over the run, a
     command that is a view) reach it as the same array type, not a new signature that
     numba compiles again for 20-40 s."""
-    import importlib
-
-    import numba
-    import numpy as np
-
-    from qualify.control import AdaptiveFuzzySlidingMode, OpenLoop
-    from qualify.profiles import FunctionProfile
-    from qualify.rig import Rig
-    from qualify.sim import Scenario, simulate
-
     simulate_module = importlib.import_module("qualify.sim.simulate")  # not the function
     signatures = set()
     kernel_for = simulate_module.kernel_for
@@ -100,10 +100,6 @@ def test_the_same_sources_elsewhere_read_the_compiled_code(tmp_path: Path) -> No
     """Two copies of the package at different paths (a clone and an installed wheel) share
     the compiled code of the one that compiled first: numba's cache folders are named by
     the package's modules, under the folder keyed by the sources' hash."""
-    import os
-    import subprocess
-    import sys
-
     call = (
         "from qualify.numerics import clamp; clamp(2.0, 1.0); "
         "print(sum(clamp.stats.cache_hits.values()), sum(clamp.stats.cache_misses.values()))"
@@ -132,10 +128,6 @@ def test_a_cache_folder_exported_by_qualify_is_rekeyed_one_set_by_the_user_is_ke
     """A qualify process exports its cache folder to what it starts; another copy of qualify
     started from it (other sources) must not read that folder's code, while a folder the
     user chose stays theirs."""
-    import os
-    import subprocess
-    import sys
-
     show = "import qualify.jit, os; print(os.environ['NUMBA_CACHE_DIR'])"
     base = {k: v for k, v in os.environ.items() if not k.startswith(("NUMBA_", "QUALIFY_"))}
     base["XDG_CACHE_HOME"] = str(tmp_path / "cache")
