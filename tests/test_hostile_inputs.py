@@ -3,15 +3,21 @@ nothing half-written and earlier outputs untouched (issue 23's corpus, one case 
 
 from __future__ import annotations
 
+import contextlib
+import errno
 import json
+import os
 import re
 import subprocess
+import threading
 from collections.abc import Callable
 from pathlib import Path
 
+import pandas as pd
 import pytest
 
 from qualify.cli import main
+from qualify.sinks.recording import RecordingOptions, write_run_recording
 from tests.campaign_files import write_small
 
 TABLE_CAMPAIGN = """\
@@ -387,14 +393,6 @@ def test_a_run_recording_on_a_full_disk_is_an_error_not_a_hang(tmp_path: Path, s
     """The SDK's own file sink (0.41) blocked forever when the disk filled as it wrote (and
     raised a RuntimeError of its own on a full one): a run's recording is made in memory
     and written by qualify, which fails with ENOSPC, in time, and leaves nothing."""
-    import errno
-    import os
-    import threading
-
-    import pandas as pd
-
-    from qualify.sinks.recording import RecordingOptions, write_run_recording
-
     mount, _ = small_disk
     campaign = write_small(tmp_path, runs=1)
     assert main(["run", str(campaign), "--out", str(tmp_path / "out"), "--no-rerun"]) in (0, 1)
@@ -403,13 +401,10 @@ def test_a_run_recording_on_a_full_disk_is_an_error_not_a_hang(tmp_path: Path, s
     spec = json.loads((run_dir / "spec.json").read_text())
     signals = pd.read_parquet(run_dir / "signals.parquet")
     filler = os.open(mount / "filler", os.O_WRONLY | os.O_CREAT)
-    try:
+    with contextlib.suppress(OSError):  # write until the disk is full
         while os.write(filler, b"\0" * 65536):
             pass
-    except OSError:
-        pass
-    finally:
-        os.close(filler)
+    os.close(filler)
     outcome: list[BaseException | None] = []
 
     def write() -> None:
