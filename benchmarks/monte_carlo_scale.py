@@ -14,6 +14,8 @@ process, so that its peak memory is its own. Measured:
   largest memory of a worker's own (private pages, ``/proc/<pid>/smaps_rollup``, sampled
   every second; the workers live for the whole campaign, so it grows if a worker's memory
   grows with the runs); ``campaign_peak_rss_MB``: the campaign process's;
+- ``campaign_cpu_s`` and ``workers_cpu_s``: CPU time (user + system) of the campaign process
+  (collecting records, envelopes, results, pages) and of the workers, over the campaign;
 - ``per_run_ms``: each part's time summed over the runs' records and divided by N
   (simulate, judge, store, log, report: the run page); ``campaign_page_s``: rendering the
   campaign page once more from results.json; ``kept``: runs that kept their detail.
@@ -86,6 +88,11 @@ class PrivateMemory(threading.Thread):
                     self.peak_MB = max(self.peak_MB, _private_MB(pid))
 
 
+def _cpu_s(who: int) -> float:
+    usage = resource.getrusage(who)
+    return usage.ru_utime + usage.ru_stime
+
+
 def measure_here(runs: int, out: Path) -> dict[str, Any]:
     """Run the campaign of ``runs`` runs into ``out`` in this process; the figures."""
     from qualify.campaign.expand import expand
@@ -99,9 +106,12 @@ def measure_here(runs: int, out: Path) -> dict[str, Any]:
     specs = expand(loaded)
     private = PrivateMemory()
     private.start()
+    cpu_before = _cpu_s(resource.RUSAGE_SELF), _cpu_s(resource.RUSAGE_CHILDREN)
     start = time.perf_counter()
     outcome = run_campaign(loaded, specs, out / "out", jobs=JOBS, progress=False)
     wall = time.perf_counter() - start
+    campaign_cpu = _cpu_s(resource.RUSAGE_SELF) - cpu_before[0]
+    workers_cpu = _cpu_s(resource.RUSAGE_CHILDREN) - cpu_before[1]
     private.stop.set()
     private.join()
     campaign_rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # kB on Linux
@@ -126,6 +136,8 @@ def measure_here(runs: int, out: Path) -> dict[str, Any]:
         "worker_peak_rss_MB": worker_rss,
         "worker_peak_private_MB": private.peak_MB,
         "campaign_peak_rss_MB": campaign_rss,
+        "campaign_cpu_s": campaign_cpu,
+        "workers_cpu_s": workers_cpu,
         "per_run_ms": {
             p: 1000 * sum(r["timing"].get(p, 0.0) for r in records) / runs for p in PARTS
         },
@@ -171,6 +183,8 @@ def print_table(results: list[dict[str, Any]]) -> None:
     row("  worker peak RSS [MB]", [r["worker_peak_rss_MB"] for r in results], ".0f")
     row("  worker peak private [MB]", [r["worker_peak_private_MB"] for r in results], ".0f")
     row("  campaign process peak RSS [MB]", [r["campaign_peak_rss_MB"] for r in results], ".0f")
+    row("  campaign process CPU [s]", [r["campaign_cpu_s"] for r in results], ".1f")
+    row("  workers CPU [s]", [r["workers_cpu_s"] for r in results], ".1f")
     row("  campaign page render [s]", [r["campaign_page_s"] for r in results], ".2f")
     row("  campaign page [kB]", [r["campaign_page_bytes"] / 1e3 for r in results], ".0f")
 

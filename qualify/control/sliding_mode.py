@@ -65,13 +65,13 @@ class SlidingModeRecord(NamedTuple):
     """What the compiled (adaptive fuzzy) sliding-mode law reads; SMC and AFSMC share it."""
 
     a: float  # [1/s]
-    b: float  # [Nm/(V s^2)]
+    inverse_b: float  # 1 / b [V s^2/Nm] (the law multiplies: no division in the loop)
     ks_over_j: float  # K_s / J [Nm/(rad kg m^2)]
     ks: float  # K_s [Nm/rad]
     lam: float  # lambda [1/s]
     kd: float  # K_d [1/s]
     w: float  # switching gain [Nm/s^2]
-    phi: float  # boundary layer [Nm/s]
+    inverse_phi: float  # 1 / phi, phi the boundary layer [Nm/s]
     gamma_dt: float  # gamma T
     leak_dt: float  # sigma gamma T
     bound: float  # |theta_i| bound [Nm/s^2]
@@ -117,13 +117,13 @@ class SlidingMode(TorqueController):
         return make_record(
             SlidingModeRecord,
             a=n.a,
-            b=n.b,
+            inverse_b=1.0 / n.b,
             ks_over_j=n.stiffness_Nm_per_rad / n.inertia_kg_m2,
             ks=n.stiffness_Nm_per_rad,
             lam=self.lambda_1_per_s,
             kd=self.K_d_1_per_s,
             w=self.switching_gain_Nm_s2,
-            phi=self.boundary_layer_Nm_s,
+            inverse_phi=1.0 / self.boundary_layer_Nm_s,
             u_max=self.output_limit_V,
             compensate=self.compensate_measured,
             reference=float(self.reference_feedforward),
@@ -214,7 +214,7 @@ def sliding_mode_step(
     p: SlidingModeRecord, state: np.ndarray, measurement: np.ndarray, diagnostics: np.ndarray
 ) -> float:
     """One sample of (adaptive fuzzy) sliding-mode control; returns u [V]."""
-    a, b = p.a, p.b
+    a = p.a
     K_s = p.ks
     lam = p.lam
     torque = measurement[M_TORQUE]
@@ -239,7 +239,7 @@ def sliding_mode_step(
         if p.adapt:
             adapt_weights(weights, basis, p.gamma_dt * s, p.leak_dt, p.bound)
 
-    sat = clamp(s / p.phi, 1.0)
+    sat = clamp(s * p.inverse_phi, 1.0)
     u = (
         a * torque_rate
         + f_measured
@@ -248,7 +248,7 @@ def sliding_mode_step(
         - lam * de
         - p.kd * s
         - p.w * sat
-    ) / b
+    ) * p.inverse_b
     u = clamp(u, p.u_max)
 
     diagnostics[0] = s

@@ -73,9 +73,33 @@ def atomic_path(path: Path) -> Iterator[Path]:
 
 def write_json(path: Path, data: Any, durable: bool = True) -> None:
     """Strict JSON (no NaN or Infinity) with sorted keys, written atomically
-    (see :func:`atomic_write`)."""
-    text = json.dumps(data, indent=1, sort_keys=True, allow_nan=False) + "\n"
+    (see :func:`atomic_write`) in the layout of :func:`json_text`."""
+    text = json_text(data)
     atomic_write(path, lambda handle: handle.write(text.encode()), durable)
+
+
+def json_text(data: Any) -> str:
+    """Strict JSON with sorted keys: an object one field a line, a list-valued field one
+    item a line (a run a line in results.json, a criterion a line in result.json).
+
+    Each line comes from json's C encoder (an ``indent`` selects its pure-Python one, which
+    took 2 ms a run file and seconds for the results of 10,000 runs).
+    """
+    if not (isinstance(data, dict) and data and all(isinstance(key, str) for key in data)):
+        return _strict(data) + "\n"
+    fields = []
+    for key in sorted(data):
+        value = data[key]
+        if isinstance(value, list) and value:
+            text = "[\n  " + ",\n  ".join(_strict(item) for item in value) + "\n ]"
+        else:
+            text = _strict(value)
+        fields.append(f" {_strict(key)}: {text}")
+    return "{\n" + ",\n".join(fields) + "\n}\n"
+
+
+def _strict(value: Any) -> str:
+    return json.dumps(value, sort_keys=True, allow_nan=False)
 
 
 def matches_entry(path: Path, entry: dict[str, Any]) -> bool:

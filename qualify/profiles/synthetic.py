@@ -316,14 +316,14 @@ def _smooth_moves(
             i += 1
         while i > 0 and times[i] > t[n]:
             i -= 1
-        span = times[i + 1] - times[i]
-        x = min(max((t[n] - times[i]) / span, 0.0), 1.0)
+        per_s = 1.0 / (times[i + 1] - times[i])  # one division a sample, not three
+        x = min(max((t[n] - times[i]) * per_s, 0.0), 1.0)
         rise = angles[i + 1] - angles[i]
         inside = times[0] <= t[n] <= times[-1]
         angle[n] = angles[i] + rise * (x * x * x * (10.0 - 15.0 * x + 6.0 * x * x))
-        rate[n] = rise * (30.0 * x * x * (1.0 - x) * (1.0 - x)) / span if inside else 0.0
+        rate[n] = rise * (30.0 * x * x * (1.0 - x) * (1.0 - x)) * per_s if inside else 0.0
         accel[n] = (
-            rise * (60.0 * x * (1.0 - x) * (1.0 - 2.0 * x)) / (span * span) if inside else 0.0
+            rise * (60.0 * x * (1.0 - x) * (1.0 - 2.0 * x)) * per_s * per_s if inside else 0.0
         )
 
 

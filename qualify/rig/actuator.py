@@ -21,14 +21,15 @@ def actuator_derivatives(
     w_a: float,
     T_L: float,
     R_a: float,
-    L_a: float,
+    inverse_L_a: float,
     k_t_a: float,
     k_b_a: float,
     N: float,
-    J_a: float,
+    inverse_J_a: float,
     B_a: float,
 ) -> tuple[float, float]:
-    """di_a/dt [A/s] and dw_a/dt [rad/s^2] of the actuator under test."""
-    di_a = (v_a - R_a * i_a - k_b_a * N * w_a) / L_a
-    dw_a = (N * k_t_a * i_a - B_a * w_a + T_L) / J_a
+    """di_a/dt [A/s] and dw_a/dt [rad/s^2] of the actuator under test (``inverse_L_a`` =
+    1 / L_a, ``inverse_J_a`` = 1 / J_a)."""
+    di_a = (v_a - R_a * i_a - k_b_a * N * w_a) * inverse_L_a
+    dw_a = (N * k_t_a * i_a - B_a * w_a + T_L) * inverse_J_a
     return di_a, dw_a

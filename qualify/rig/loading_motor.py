@@ -73,10 +73,12 @@ def current_derivatives(
     L_q: float,
     k_b: float,
     P: float,
+    inverse_L_d: float,
+    inverse_L_q: float,
 ) -> tuple[float, float]:
-    """di_q/dt and di_d/dt [A/s] of the d-q stator equations."""
-    di_q = (u_q - R * i_q - P * w_m * L_d * i_d - k_b * w_m) / L_q
-    di_d = (u_d - R * i_d + P * w_m * L_q * i_q) / L_d
+    """di_q/dt and di_d/dt [A/s] of the d-q stator equations (``inverse_L_*`` = 1 / L_*)."""
+    di_q = (u_q - R * i_q - P * w_m * L_d * i_d - k_b * w_m) * inverse_L_q
+    di_d = (u_d - R * i_d + P * w_m * L_q * i_q) * inverse_L_d
     return di_q, di_d
 
 

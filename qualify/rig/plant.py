@@ -101,6 +101,13 @@ class PlantConstants(NamedTuple):
     N: float
     J_a: float
     B_a: float
+    # reciprocals: the loop multiplies by them (a division takes about four multiplications'
+    # time, and the plant's five were 4.5 % of the loop)
+    inverse_L_d: float
+    inverse_L_q: float
+    inverse_J: float
+    inverse_L_a: float
+    inverse_J_a: float
 
 
 def plant_constants(rig: Rig) -> PlantConstants:
@@ -144,6 +151,11 @@ def plant_constants(rig: Rig) -> PlantConstants:
         N=act.gear_ratio,
         J_a=act.output_inertia_total_kg_m2,
         B_a=act.output_damping_Nm_s_per_rad,
+        inverse_L_d=1.0 / lm.inductance_d_H,
+        inverse_L_q=1.0 / lm.inductance_q_H,
+        inverse_J=1.0 / lm.inertia_kg_m2,
+        inverse_L_a=1.0 / act.motor.inductance_H,
+        inverse_J_a=1.0 / act.output_inertia_total_kg_m2,
     )
 
 
@@ -201,7 +213,9 @@ def derivatives(
     T_L = p.K_s * (x[X_THM] - th_a)
 
     u_q, u_d, dxi_q, dxi_d = drive_voltages(x, q_input, p)
-    di_q, di_d = current_derivatives(u_q, u_d, i_q, i_d, w_m, p.R, p.L_d, p.L_q, p.k_b, p.P)
+    di_q, di_d = current_derivatives(
+        u_q, u_d, i_q, i_d, w_m, p.R, p.L_d, p.L_q, p.k_b, p.P, p.inverse_L_d, p.inverse_L_q
+    )
     T_e = electromagnetic_torque(i_q, i_d, p.k_t, p.P, p.L_d, p.L_q)
     dz, T_f = friction_torque(x, friction)
 
@@ -209,7 +223,7 @@ def derivatives(
     dx[X_ID] = di_d
     dx[X_XID] = dxi_d
     dx[X_XIQ] = dxi_q
-    dx[X_WM] = (T_e - p.B * w_m - T_f - T_L) / p.J
+    dx[X_WM] = (T_e - p.B * w_m - T_f - T_L) * p.inverse_J
     dx[X_THM] = w_m
     dx[X_Z] = dz
 
@@ -219,7 +233,7 @@ def derivatives(
     if mode == ACTUATOR_COUPLED:
         i_a = x[X_IA]
         di_a, dw_a = actuator_derivatives(
-            v_a, i_a, w_a, T_L, p.R_a, p.L_a, p.k_t_a, p.k_b_a, p.N, p.J_a, p.B_a
+            v_a, i_a, w_a, T_L, p.R_a, p.inverse_L_a, p.k_t_a, p.k_b_a, p.N, p.inverse_J_a, p.B_a
         )
         dx[X_IA] = di_a
         dx[X_WA] = dw_a
