@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import copy
 import json
+import math
 import os
 import shutil
 from pathlib import Path
@@ -391,11 +392,27 @@ def test_a_criterion_or_run_that_disappeared_regresses_one_that_appeared_does_no
     comparison = compare_documents(shorter, document)
     assert (comparison["runs"]["only_b"], comparison["regressions"]) == ([best], [])
     # a run only in B still counts in B's worst margin: a criterion's worst run missing
-    # from A makes exactly the criteria it is worst of regress from A to B
+    # from A makes exactly the criteria it is worst of regress from A to B (with no
+    # tolerance: those whose margin without it is larger, ties excepted)
     worst = worst_of["TT-1"]
     shorter["runs"] = [r for r in document["runs"] if r["id"] != worst]
-    expected = {("criterion_margin", c, None) for c, r in worst_of.items() if r == worst}
-    assert _kinds(compare_documents(shorter, document)) == expected
+    without, with_it = _worst_margins(shorter), _worst_margins(document)
+    expected = {
+        ("criterion_margin", c, None)
+        for c, r in worst_of.items()
+        if r == worst and without[c] > with_it[c]
+    }
+    assert ("criterion_margin", "TT-1", None) in expected
+    assert _kinds(compare_documents(shorter, document, 0.0)) == expected
+
+
+def _worst_margins(document: dict) -> dict[str, float]:
+    """Each criterion's smallest margin over the runs."""
+    worst: dict[str, float] = {}
+    for run in document["runs"]:
+        for c in run["criteria"]:
+            worst[c["id"]] = min(worst.get(c["id"], math.inf), c["margin"])
+    return worst
 
 
 def _worst_margin_runs(document: dict) -> dict[str, str]:

@@ -55,6 +55,7 @@ from qualify.sim.measure import (
     NOISE_MOTOR_CURRENT,
     NOISE_TORQUE,
 )
+from qualify.sim.noise import standard_normal_table
 from qualify.sim.signals import N_SIGNALS, SIGNAL_NAMES
 
 # RK4 substep rule: h * (spectral radius of the linearised plant) <= this.
@@ -363,7 +364,7 @@ def sensor_noise(rig: Rig, n_steps: int, seed: int) -> np.ndarray:
     stds[NOISE_MOTOR_CURRENT] = stds[NOISE_ACTUATOR_CURRENT] = rig.sensors.current.noise_std_A
     if not np.any(stds > 0.0):
         return np.zeros((N_NOISE, 0))
-    table = np.random.default_rng(seed).standard_normal((N_NOISE, n_steps))
+    table = standard_normal_table(seed, N_NOISE, n_steps)  # compiled: twice numpy's speed
     table *= stds[:, None]  # in place: a second table of this size cost as much as the draws
     return table
 
