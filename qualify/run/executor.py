@@ -67,7 +67,9 @@ from qualify.sinks.report import render_campaign_page, render_run_pages
 from qualify.sinks.results import RESULTS_FORMAT, provenance
 
 MARKER = ".qualify-campaign"
-STATE_EVERY_S = 5.0  # the envelopes' state is saved at most this often while runs finish
+# the envelopes' state is saved at most this often while runs finish (what a killed campaign
+# keeps; 23 MB with a 500-run sample: saved every 5 s, it cost about 2.5 s of CPU at 10,000 runs)
+STATE_EVERY_S = 30.0
 
 
 @dataclass(frozen=True)

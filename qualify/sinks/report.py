@@ -18,6 +18,7 @@ from __future__ import annotations
 import datetime as dt
 import functools
 import math
+import os
 import re
 from pathlib import Path
 from typing import Any
@@ -48,7 +49,9 @@ from qualify.sinks.results import read_results
 from qualify.sinks.sensitivity import (
     Correlation,
     away_text,
+    cell_codes,
     chance_level,
+    finite_values,
     rank_correlation,
     rho_text,
     sentence,
@@ -338,17 +341,34 @@ def render_run_page(
 # ----------------------------------------------------------------------------- campaign page
 
 
+def _artifact(name: str) -> bool:
+    """Whether a file of this name is listed: not a page, not hidden (the envelopes' state)."""
+    return not name.startswith(".") and not name.endswith(".html")
+
+
 def _manifest(folder: Path, known: dict[str, dict[str, Any]]) -> list[dict[str, Any]]:
     """Every artifact with size and SHA-256; ``known`` hashes (from the workers) are reused
     when the file still has the recorded size."""
+    # os.scandir and strings: Path.rglob and sorting Paths took 0.5 s of the page's 1.6 s at
+    # 3000 runs (this walk 0.2 s, mostly hashing each run's result.json)
+    found = []  # (path relative to the folder, size)
+    pending = [""]
+    while pending:
+        at = pending.pop()
+        with os.scandir(folder / at) as entries:
+            for entry in entries:
+                relative = f"{at}/{entry.name}" if at else entry.name
+                if entry.is_dir() and not entry.is_symlink():  # as rglob: links not walked
+                    pending.append(relative)
+                elif entry.is_file() and _artifact(entry.name):
+                    found.append((relative, entry.stat().st_size))
     files = []
-    for path in sorted(folder.rglob("*")):
-        if not path.is_file() or path.suffix == ".html" or path.name.startswith("."):
-            continue
-        relative = str(path.relative_to(folder))
-        size = path.stat().st_size
+    for relative, size in sorted(found, key=lambda item: item[0].split("/")):  # as Paths sort
         entry = known.get(relative)
-        sha256 = entry["sha256"] if entry is not None and entry["size"] == size else sha256_of(path)
+        if entry is not None and entry["size"] == size:
+            sha256 = entry["sha256"]
+        else:
+            sha256 = sha256_of(folder / relative)
         files.append({"path": relative, "size": size, "sha256": sha256})
     return files
 
@@ -617,12 +637,18 @@ def _sensitivity(
     """Each criterion's metric against each dispersed parameter: Spearman's rho, the most
     sensitive parameter in words, and a scatter per pair with the limit drawn."""
     parameters = {p: [r.get("parameters", {}).get(p) for r in runs] for p in dispersed}
-    cells = [
-        tuple(
-            sorted((k, repr(v)) for k, v in r.get("parameters", {}).items() if k not in dispersed)
-        )
-        for r in runs
-    ]
+    values = {p: finite_values(v) for p, v in parameters.items()}  # once, for every criterion
+    cells = cell_codes(
+        [
+            tuple(
+                sorted(
+                    (k, repr(v)) for k, v in r.get("parameters", {}).items() if k not in dispersed
+                )
+            )
+            for r in runs
+        ],
+        len(runs),
+    )
     criteria = []
     for s in statistics:
         metric = _criterion_values(runs, s["id"])
@@ -630,7 +656,8 @@ def _sensitivity(
             next((c["verdict"] for c in r.get("criteria", []) if c["id"] == s["id"]), ERROR)
             for r in runs
         ]
-        correlations = [rank_correlation(p, metric, parameters[p], cells) for p in dispersed]
+        metric_values = finite_values(metric)
+        correlations = [rank_correlation(p, metric_values, values[p], cells) for p in dispersed]
         drawn = _drawn(verdicts)
         shown = "" if len(drawn) == len(runs) else f" ({len(drawn)} of {len(runs)} runs drawn)"
         charts = []

@@ -70,6 +70,25 @@ def _finite(value: object) -> bool:
     return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
 
 
+def finite_values(values: Sequence[object] | np.ndarray) -> np.ndarray:
+    """``values`` as floats, NaN where one is not a finite number (None, a flag, inf); a
+    float array is taken as it is (its infinities count as not finite). Convert a list
+    once when it is correlated with several others."""
+    if isinstance(values, np.ndarray) and values.dtype == np.float64:
+        return values
+    return np.array([float(v) if _finite(v) else math.nan for v in values], dtype=float)
+
+
+def cell_codes(cells: Sequence[object] | np.ndarray | None, runs: int) -> np.ndarray:
+    """Each run's matrix cell as a number (all 0 without cells; an int array as it is)."""
+    if cells is None:
+        return np.zeros(runs, dtype=np.int64)
+    if isinstance(cells, np.ndarray) and cells.dtype == np.int64:
+        return cells
+    index: dict[object, int] = {}
+    return np.array([index.setdefault(c, len(index)) for c in cells], dtype=np.int64)
+
+
 def _centred_ranks(values: np.ndarray, cells: np.ndarray) -> np.ndarray:
     """Each value's rank within its cell (ties averaged), less the cell's mean rank."""
     out = np.empty_like(values)
@@ -92,24 +111,22 @@ def _spearman(x: np.ndarray, y: np.ndarray, cells: np.ndarray) -> float | None:
 
 def rank_correlation(
     parameter: str,
-    metric: Sequence[float | None],
-    values: Sequence[float | None],
-    cells: Sequence[object] | None = None,
+    metric: Sequence[float | None] | np.ndarray,
+    values: Sequence[float | None] | np.ndarray,
+    cells: Sequence[object] | np.ndarray | None = None,
 ) -> Correlation:
     """How ``metric`` follows ``values`` (paired by run) over the runs where both are finite;
-    with ``cells`` (each run's matrix cell), ranked within each cell."""
-    keys = [0] * len(metric) if cells is None else list(cells)
-    index = {key: i for i, key in enumerate(dict.fromkeys(keys))}
-    triples = [
-        (m, v, index[k])
-        for m, v, k in zip(metric, values, keys, strict=True)
-        if _finite(m) and _finite(v)
-    ]
-    if len(triples) < MIN_RUNS:
-        return Correlation(
-            parameter, None, len(triples), f"fewer than {MIN_RUNS} runs with a value"
-        )
-    y, x, cell = (np.array(column, dtype=float) for column in zip(*triples, strict=True))
+    with ``cells`` (each run's matrix cell), ranked within each cell. Each may be given as
+    :func:`finite_values` and :func:`cell_codes` make them."""
+    metric, values = finite_values(metric), finite_values(values)
+    if metric.shape != values.shape:
+        raise ValueError(f"{parameter}: {metric.size} metric values for {values.size} runs")
+    codes = cell_codes(cells, metric.size)
+    both = np.isfinite(metric) & np.isfinite(values)
+    runs = int(np.count_nonzero(both))
+    if runs < MIN_RUNS:
+        return Correlation(parameter, None, runs, f"fewer than {MIN_RUNS} runs with a value")
+    y, x, cell = metric[both], values[both], codes[both].astype(float)
     rho = _spearman(x, y, cell)
     if rho is None or np.ptp(y) == 0 or np.ptp(x) == 0:
         if np.ptp(y) == 0:
@@ -120,12 +137,12 @@ def rank_correlation(
             reason = "a single run in each matrix cell"
         else:
             reason = "nothing varies within a matrix cell"
-        return Correlation(parameter, None, len(triples), reason)
+        return Correlation(parameter, None, runs, reason)
     medians = {c: float(np.median(x[cell == c])) for c in np.unique(cell)}
     distance = np.abs(x - np.array([medians[c] for c in cell]))
     away = _spearman(distance, y, cell)
     return Correlation(
-        parameter, rho, len(triples), away=away, median=float(np.median(x)), cells=len(medians)
+        parameter, rho, runs, away=away, median=float(np.median(x)), cells=len(medians)
     )
 
 
