@@ -42,6 +42,15 @@ def _words(words: np.ndarray, count: int) -> np.ndarray:
     return out
 
 
+@njit
+def _tail_draws(words: np.ndarray, count: int) -> np.ndarray:
+    out = np.empty(count)
+    state = (words[0], words[1], words[2], words[3])
+    for n in range(count):
+        out[n], state = noise.tail_draw(state)
+    return out
+
+
 @pytest.fixture(scope="module")
 def draws() -> np.ndarray:
     return standard_normal_table(20261223, 1, 4_000_000).ravel()
@@ -58,9 +67,9 @@ def test_the_ziggurat_layers_have_equal_areas_and_close_at_the_top() -> None:
     x = noise.STEP * 2.0**52
     f = noise.HEIGHT
     areas = x[1:] * (f[2:] - f[1:-1])  # layer i >= 1: [0, x_i] x [f(x_i), f(x_i+1)]
-    assert areas == pytest.approx(noise._V, rel=1e-9)
+    assert areas == pytest.approx(noise._V, rel=1e-8)  # _V has 12 digits
     tail = math.sqrt(math.pi / 2) * math.erfc(noise._R / math.sqrt(2))  # area beyond R
-    assert noise._R * f[1] + tail == pytest.approx(noise._V, rel=1e-9)  # the base layer
+    assert noise._R * f[1] + tail == pytest.approx(noise._V, rel=1e-8)  # the base layer
     assert f[-1] == 1.0 and x[-1] > 0.0  # the top layer reaches the mode
 
 
@@ -89,3 +98,34 @@ def test_a_seed_gives_its_own_table_every_time() -> None:
     assert not np.array_equal(first, standard_normal_table(8, 3, 1000))
     # row after row: a longer table starts with the same draws
     assert np.array_equal(standard_normal_table(7, 1, 3000)[0, :1000], first[0])
+
+
+def test_the_tail_sampler_draws_the_normal_beyond_the_base_layer() -> None:
+    # the ~1000 tail draws of 4 million are too few to see a wrong tail: 300,000 of its own
+    beyond = _tail_draws(seeded_state(3), 300_000)
+    assert beyond.min() > noise._R
+    truncated = stats.truncnorm(a=noise._R, b=np.inf)
+    assert stats.kstest(beyond, truncated.cdf).pvalue > 1e-3
+    assert beyond.mean() == pytest.approx(truncated.mean(), abs=4 * truncated.std() / 550)
+
+
+def test_the_first_draws_of_seed_0_are_pinned() -> None:
+    # the bit layout, the tables and the seeding: a change here changes every seeded run
+    assert standard_normal_table(0, 1, 6).tolist() == [
+        [
+            0.7113357012458009,
+            -1.689698078328486,
+            0.0849412390010176,
+            -0.9312071416875556,
+            1.330171582926225,
+            1.0901028373388681,
+        ]
+    ]
+
+
+def test_a_seed_is_a_non_negative_integer() -> None:
+    assert np.array_equal(seeded_state(np.int64(5)), seeded_state(5))
+    with pytest.raises(ValueError, match="non-negative"):
+        seeded_state(-1)
+    with pytest.raises(TypeError):
+        seeded_state(1.5)

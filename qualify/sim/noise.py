@@ -1,15 +1,16 @@
 """Gaussian draws for the sensors' noise: Marsaglia and Tsang's ziggurat on xoshiro256**.
 
 Compiled, because the noise table of a run (3 channels at the control rate, 300,000
-draws for 10 s at 10 kHz) took numpy's generator about 5 ms, a tenth of the run.
-The same seed gives the same table on every machine.
+draws for 10 s at 10 kHz) took numpy's generator 4.3 ms, about a tenth of the run (2.1 ms
+here). The same seed gives the same table on every machine whose libm gives the same
+``exp`` and ``log1p`` (as with numpy's generator).
 
 The ziggurat (G. Marsaglia, W. W. Tsang, "The ziggurat method for generating random
 variables", J. Stat. Softw. 5(8), 2000) covers the half density f(x) = exp(-x^2/2) with
 256 layers of equal area ``_V``: layer 0 is the base [0, R] x [0, f(R)] with the tail
 beyond R; layer i >= 1 is [0, x_i] x [f(x_i), f(x_i+1)], x decreasing to x_256 = 0. A
 draw picks a layer and a point x in it; inside the next layer's width it is accepted at
-once (99 % of draws), otherwise in the tail by Marsaglia's exponential method, and in a
+once (98.5 % of draws), otherwise in the tail by Marsaglia's exponential method, and in a
 wedge by comparing a uniform height with f(x). The generator is xoshiro256** (D.
 Blackman, S. Vigna, 2018), seeded by SplitMix64.
 """
@@ -17,6 +18,7 @@ Blackman, S. Vigna, 2018), seeded by SplitMix64.
 from __future__ import annotations
 
 import math
+import operator
 
 import numpy as np
 
@@ -46,7 +48,11 @@ STEP, INSIDE, HEIGHT = _ziggurat()
 
 
 def seeded_state(seed: int) -> np.ndarray:
-    """xoshiro256**'s four words from ``seed`` by SplitMix64 (seed taken modulo 2^64)."""
+    """xoshiro256**'s four words from ``seed`` (a non-negative integer, taken modulo 2^64)
+    by SplitMix64."""
+    seed = operator.index(seed)  # a numpy integer as well; not a float
+    if seed < 0:
+        raise ValueError(f"seed: expected a non-negative integer, got {seed}")
     words = []
     z = seed & _MASK
     for _ in range(4):
@@ -85,6 +91,18 @@ def _uniform(state: tuple) -> tuple:
 
 
 @jit
+def tail_draw(state: tuple) -> tuple:
+    """|x| of a normal draw given |x| > R (Marsaglia's method: R + e1 / R for exponential
+    e1, kept when 2 e2 > (e1 / R)^2), and the next state."""
+    while True:
+        u, state = _uniform(state)
+        beyond = -math.log1p(-u) / _R
+        u, state = _uniform(state)
+        if -2.0 * math.log1p(-u) > beyond * beyond:
+            return _R + beyond, state
+
+
+@jit
 def standard_normal(state: tuple, step: np.ndarray, inside: np.ndarray, height: np.ndarray):
     """One draw of N(0, 1) and the next state (the ziggurat's tables: :data:`STEP`,
     :data:`INSIDE`, :data:`HEIGHT`)."""
@@ -96,13 +114,9 @@ def standard_normal(state: tuple, step: np.ndarray, inside: np.ndarray, height: 
         x = float(mantissa) * step[layer]
         if mantissa < inside[layer]:
             return (-x if negative else x), state
-        if layer == 0:  # the tail beyond R
-            while True:
-                u, state = _uniform(state)
-                tail = -math.log1p(-u) / _R
-                u, state = _uniform(state)
-                if -2.0 * math.log1p(-u) > tail * tail:
-                    return (-(_R + tail) if negative else _R + tail), state
+        if layer == 0:
+            beyond, state = tail_draw(state)
+            return (-beyond if negative else beyond), state
         u, state = _uniform(state)
         if height[layer] + u * (height[layer + 1] - height[layer]) < math.exp(-0.5 * x * x):
             return (-x if negative else x), state

@@ -355,13 +355,19 @@ def _manifest(folder: Path, known: dict[str, dict[str, Any]]) -> list[dict[str, 
     pending = [""]
     while pending:
         at = pending.pop()
-        with os.scandir(folder / at) as entries:
-            for entry in entries:
-                relative = f"{at}/{entry.name}" if at else entry.name
+        try:
+            entries = list(os.scandir(folder / at))
+        except OSError:  # an unreadable folder: skipped, as rglob skips it
+            continue
+        for entry in entries:
+            relative = f"{at}/{entry.name}" if at else entry.name
+            try:
                 if entry.is_dir() and not entry.is_symlink():  # as rglob: links not walked
                     pending.append(relative)
                 elif entry.is_file() and _artifact(entry.name):
                     found.append((relative, entry.stat().st_size))
+            except OSError:  # a link loop, a file gone meanwhile: not listed, as before
+                continue
     files = []
     for relative, size in sorted(found, key=lambda item: item[0].split("/")):  # as Paths sort
         entry = known.get(relative)

@@ -80,11 +80,14 @@ def finite_values(values: Sequence[object] | np.ndarray) -> np.ndarray:
 
 
 def cell_codes(cells: Sequence[object] | np.ndarray | None, runs: int) -> np.ndarray:
-    """Each run's matrix cell as a number (all 0 without cells; an int array as it is)."""
+    """Each of ``runs`` runs' matrix cell as a number from 0 (all 0 without cells; an
+    integer array, as this function makes, is taken as it is)."""
     if cells is None:
         return np.zeros(runs, dtype=np.int64)
+    if len(cells) != runs:
+        raise ValueError(f"{len(cells)} matrix cells for {runs} runs")
     if isinstance(cells, np.ndarray) and cells.dtype == np.int64:
-        return cells
+        return np.unique(cells, return_inverse=True)[1].reshape(-1)  # any codes: 0, 1, ...
     index: dict[object, int] = {}
     return np.array([index.setdefault(c, len(index)) for c in cells], dtype=np.int64)
 
