@@ -81,7 +81,7 @@ def finite_values(values: Sequence[object] | np.ndarray) -> np.ndarray:
 
 def cell_codes(cells: Sequence[object] | np.ndarray | None, runs: int) -> np.ndarray:
     """Each of ``runs`` runs' matrix cell as a number from 0 (all 0 without cells; an
-    integer array, as this function makes, is taken as it is)."""
+    int64 array, as this function makes, numbered again from 0 in order of its values)."""
     if cells is None:
         return np.zeros(runs, dtype=np.int64)
     if len(cells) != runs:
