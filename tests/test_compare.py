@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import copy
 import json
-import math
 import os
 import shutil
 from pathlib import Path
@@ -406,23 +405,23 @@ def test_a_criterion_or_run_that_disappeared_regresses_one_that_appeared_does_no
     assert _kinds(compare_documents(shorter, document, 0.0)) == expected
 
 
-def _worst_margins(document: dict) -> dict[str, float]:
-    """Each criterion's smallest margin over the runs."""
-    worst: dict[str, float] = {}
-    for run in document["runs"]:
-        for c in run["criteria"]:
-            worst[c["id"]] = min(worst.get(c["id"], math.inf), c["margin"])
-    return worst
-
-
-def _worst_margin_runs(document: dict) -> dict[str, str]:
-    """Each criterion's run with the smallest margin (all finite in this campaign)."""
+def _worst(document: dict) -> dict[str, tuple[float, str]]:
+    """Each criterion's smallest margin over the runs and the run it is in (the first of
+    equals; all finite in this campaign)."""
     worst: dict[str, tuple[float, str]] = {}
     for run in document["runs"]:
         for c in run["criteria"]:
             if c["id"] not in worst or c["margin"] < worst[c["id"]][0]:
                 worst[c["id"]] = (c["margin"], run["id"])
-    return {cid: run for cid, (_, run) in worst.items()}
+    return worst
+
+
+def _worst_margins(document: dict) -> dict[str, float]:
+    return {cid: margin for cid, (margin, _) in _worst(document).items()}
+
+
+def _worst_margin_runs(document: dict) -> dict[str, str]:
+    return {cid: run for cid, (_, run) in _worst(document).items()}
 
 
 def test_a_run_that_errors_in_b_regresses(document) -> None:
