@@ -16,6 +16,8 @@ process, so that its peak memory is its own. Measured:
   grows with the runs); ``campaign_peak_rss_MB``: the campaign process's;
 - ``campaign_cpu_s`` and ``workers_cpu_s``: CPU time (user + system) of the campaign process
   (collecting records, envelopes, results, pages) and of the workers, over the campaign;
+- ``stolen_cpu_pct``: the cores' time the hypervisor gave to other guests meanwhile
+  (:mod:`benchmarks.machine`; a slow figure with much stolen is the machine's);
 - ``per_run_ms``: each part's time summed over the runs' records and divided by N
   (simulate, judge, store, log, report: the run page); ``campaign_page_s``: rendering the
   campaign page once more from results.json; ``kept``: runs that kept their detail.
@@ -36,6 +38,8 @@ import threading
 import time
 from pathlib import Path
 from typing import Any
+
+from benchmarks.machine import StolenCPU
 
 ROOT = Path(__file__).resolve().parent.parent
 PARTS = ("simulate_s", "judge_s", "store_s", "log_s", "report_s")
@@ -108,7 +112,8 @@ def measure_here(runs: int, out: Path) -> dict[str, Any]:
     private.start()
     cpu_before = _cpu_s(resource.RUSAGE_SELF), _cpu_s(resource.RUSAGE_CHILDREN)
     start = time.perf_counter()
-    outcome = run_campaign(loaded, specs, out / "out", jobs=JOBS, progress=False)
+    with StolenCPU() as stolen:
+        outcome = run_campaign(loaded, specs, out / "out", jobs=JOBS, progress=False)
     wall = time.perf_counter() - start
     campaign_cpu = _cpu_s(resource.RUSAGE_SELF) - cpu_before[0]
     workers_cpu = _cpu_s(resource.RUSAGE_CHILDREN) - cpu_before[1]
@@ -138,6 +143,7 @@ def measure_here(runs: int, out: Path) -> dict[str, Any]:
         "campaign_peak_rss_MB": campaign_rss,
         "campaign_cpu_s": campaign_cpu,
         "workers_cpu_s": workers_cpu,
+        "stolen_cpu_pct": stolen.pct,
         "per_run_ms": {
             p: 1000 * sum(r["timing"].get(p, 0.0) for r in records) / runs for p in PARTS
         },
@@ -185,6 +191,7 @@ def print_table(results: list[dict[str, Any]]) -> None:
     row("  campaign process peak RSS [MB]", [r["campaign_peak_rss_MB"] for r in results], ".0f")
     row("  campaign process CPU [s]", [r["campaign_cpu_s"] for r in results], ".1f")
     row("  workers CPU [s]", [r["workers_cpu_s"] for r in results], ".1f")
+    row("  CPU stolen by the host [%]", [r["stolen_cpu_pct"] or 0.0 for r in results], ".1f")
     row("  campaign page render [s]", [r["campaign_page_s"] for r in results], ".2f")
     row("  campaign page [kB]", [r["campaign_page_bytes"] / 1e3 for r in results], ".0f")
 

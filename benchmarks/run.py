@@ -32,6 +32,8 @@ Writes ``bench/results.json`` and prints a table. Measured now:
   2 workers, Rerun at 1 kHz, signals stored at 1 kHz, results, JUnit and the
   full HTML report, end to end, with the time split; the default keep policy keeps
   the detail (signals at 1 kHz, recording, page) of the failing, worst and sampled runs.
+  Each campaign's ``stolen_cpu_pct`` is the cores' time the hypervisor gave to other
+  guests meanwhile (:mod:`benchmarks.machine`).
 - ``campaign_wall_s_by_runs``: the same campaign with 10, 100 and 1000 runs
   (wall time should grow linearly);
 - ``campaign_100``: a 100-run Monte Carlo of that case study on 2 workers,
@@ -58,6 +60,7 @@ from pathlib import Path
 
 import numpy as np
 
+from benchmarks.machine import StolenCPU
 from qualify.control import AdaptiveFuzzySlidingMode
 from qualify.rig import Rig
 from qualify.sim import simulate
@@ -157,7 +160,8 @@ def logged_campaign(count: int = 100) -> dict[str, float]:
         path.write_text(CAMPAIGN_100.replace("runs: 100", f"runs: {count}"))
         loaded = load_campaign(path)
         start = time.perf_counter()
-        run_campaign(loaded, expand(loaded), Path(tmp) / "out", jobs=2, progress=False)
+        with StolenCPU() as stolen:
+            run_campaign(loaded, expand(loaded), Path(tmp) / "out", jobs=2, progress=False)
         wall = time.perf_counter() - start
         folder = Path(tmp) / "out" / "bench-100"
         start_report = time.perf_counter()
@@ -176,6 +180,7 @@ def logged_campaign(count: int = 100) -> dict[str, float]:
         ]
         measured = {
             "wall_s": wall,
+            "stolen_cpu_pct": stolen.pct,
             **split,
             "log_over_simulate": split["log_s"] / split["simulate_s"],
             "recording_bytes_per_simulated_s": statistics.mean(sizes) / DURATION_S,
@@ -361,6 +366,8 @@ def main() -> None:
     kb = campaign["recording_bytes_per_simulated_s"] / 1e3
     print(f"{'  recording [kB / simulated s]':<34} {kb:>12.1f}")
     print(f"{'1000-run campaign end to end [s]':<34} {campaign_1000['wall_s']:>12.1f}")
+    if campaign_1000["stolen_cpu_pct"] is not None:
+        print(f"{'  CPU stolen by the host [%]':<34} {campaign_1000['stolen_cpu_pct']:>12.1f}")
     for key in ("simulate_s", "store_s", "log_s"):
         print(f"{'  summed over runs: ' + key:<34} {campaign_1000[key]:>12.1f}")
     print(f"{'  report re-render [s]':<34} {campaign_1000['report_rerender_s']:>12.1f}")

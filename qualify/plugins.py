@@ -20,6 +20,7 @@ from qualify.errors import PluginError
 from qualify.io.files import sha256_of
 
 _LOADED: dict[str, dict[str, Any]] = {}  # by file path: module name, path, SHA-256
+_FILE_MODULE = "qualify_plugin_"  # the module name of a plug-in loaded from its file
 
 
 def load_plugin(spec: str) -> dict[str, Any]:
@@ -30,7 +31,7 @@ def load_plugin(spec: str) -> dict[str, Any]:
         path = Path(spec).expanduser().resolve()
         if not path.is_file():
             raise PluginError(f"--plugin {spec}: no such file")
-        name = f"qualify_plugin_{path.stem}"
+        name = f"{_FILE_MODULE}{path.stem}"
         if str(path) not in _LOADED:
             module_spec = importlib.util.spec_from_file_location(name, path)
             if module_spec is None or module_spec.loader is None:
@@ -51,6 +52,16 @@ def load_plugin(spec: str) -> dict[str, Any]:
         str(path), {"module": name, "file": str(path), "sha256": sha256_of(path)}
     )
     return dict(entry)
+
+
+def load_plugins_of(entries: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Load in this process the plug-ins of another's :func:`loaded_plugins` (a Dask worker
+    loads the client's): each from its file, or by its module name when it was loaded so.
+    Returns their entries here, in the same order (compare the SHA-256)."""
+    return [
+        load_plugin(entry["file"] if entry["module"].startswith(_FILE_MODULE) else entry["module"])
+        for entry in entries
+    ]
 
 
 def _execute(spec: str, load: Any) -> Any:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -18,6 +19,7 @@ from qualify.campaign.expand import expand
 from qualify.campaign.loader import load_campaign
 from qualify.cli import main
 from qualify.sim.signals import SIGNAL_NAMES
+from qualify.sinks.results import code_sha256, sources_sha256
 from tests.campaign_files import SHIPPED, write_small
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -145,6 +147,58 @@ def test_resume_runs_again_a_run_whose_files_were_damaged(tmp_path: Path, capsys
     assert f"{len(reference) - 1} resumed" in capsys.readouterr().out
     assert _runs_without_timing(out / "small") == reference
     pd.testing.assert_frame_equal(pd.read_parquet(damaged), original)
+
+
+def test_resume_and_judge_refuse_the_runs_of_other_code(tmp_path: Path, capsys) -> None:
+    """A run simulated by other qualify code (its ``code_sha256``) is simulated again on
+    resume, never mixed in; judge refuses to simulate it again under this code."""
+    campaign = write_small(tmp_path, runs=1, duration=0.5)
+    out = tmp_path / "out"
+    status = main(["run", str(campaign), "--out", str(out), "--jobs", "1"])
+    reference = _runs_without_timing(out / "small")
+    assert {r["code_sha256"] for r in reference} == {code_sha256()}
+    provenance = json.loads((out / "small" / "results.json").read_text())["provenance"]
+    assert provenance["code_sha256"] == provenance["simulated_under"]["code_sha256"]
+    record_file = out / "small" / "runs" / "pid-mc0000" / "result.json"
+    record = json.loads(record_file.read_text())
+    record_file.write_text(json.dumps({**record, "code_sha256": "0" * 64}))
+    results = out / "small" / "results.json"
+    document = json.loads(results.read_text())
+    for run in document["runs"]:
+        run["code_sha256"] = "0" * 64 if run["id"] == "pid-mc0000" else run["code_sha256"]
+    results.write_text(json.dumps(document))
+    before = results.read_bytes()
+    capsys.readouterr()
+
+    # stored at 1 kHz of 10: judge would simulate it again, with other numbers
+    assert main(["judge", str(out / "small"), "--jobs", "1"]) == 2
+    message = capsys.readouterr().err
+    assert "1 runs (pid-mc0000) were simulated by other qualify code" in message
+    assert "qualify run --resume" in message and "Traceback" not in message
+    assert results.read_bytes() == before
+
+    assert main(["run", str(campaign), "--out", str(out), "--jobs", "1", "--resume"]) == status
+    assert f"{len(reference) - 1} resumed" in capsys.readouterr().out
+    assert _runs_without_timing(out / "small") == reference
+
+
+def test_the_code_digest_follows_every_source_and_only_the_sources(tmp_path: Path) -> None:
+    package = ROOT / "qualify"
+    copy = tmp_path / "qualify"
+    shutil.copytree(package, copy, ignore=shutil.ignore_patterns("__pycache__"))
+    digest = sources_sha256(copy)
+    assert digest == sources_sha256(package)
+    (copy / "sim" / "__pycache__").mkdir()
+    (copy / "sim" / "__pycache__" / "kernel.cpython.pyc").write_bytes(b"compiled")
+    (copy / "_data" / "notes.txt").write_text("not code")
+    assert sources_sha256(copy) == digest
+    kernel = copy / "sim" / "kernel.py"
+    source = kernel.read_text()
+    kernel.write_text(source + "# a comment\n")
+    assert sources_sha256(copy) != digest
+    kernel.write_text(source)
+    (copy / "sim" / "kernel.py").rename(copy / "sim" / "kernel2.py")
+    assert sources_sha256(copy) != digest
 
 
 def test_judge_reports_changed_verdicts(tmp_path: Path, capsys) -> None:

@@ -14,13 +14,18 @@ import pytest
 
 distributed = pytest.importorskip("distributed")
 
+from qualify import plugins  # noqa: E402
 from qualify.campaign.expand import expand  # noqa: E402
 from qualify.campaign.loader import load_campaign  # noqa: E402
 from qualify.cli import main  # noqa: E402
+from qualify.evaluate.metrics import METRICS  # noqa: E402
+from qualify.plugins import load_plugin  # noqa: E402
 from qualify.run.dask_executor import execute_run_on_worker  # noqa: E402
 from qualify.run.executor import run_campaign  # noqa: E402
 from qualify.sinks.recording import RecordingOptions  # noqa: E402
+from qualify.sinks.results import code_sha256  # noqa: E402
 from tests.campaign_files import write_small  # noqa: E402
+from tests.test_extending import BIAS_CAMPAIGN, _recipe_code  # noqa: E402
 
 
 def _runs(folder: Path) -> list[dict]:
@@ -98,11 +103,71 @@ def test_a_worker_that_cannot_read_the_inputs_says_so(tmp_path: Path) -> None:
         "app",
         RecordingOptions(enabled=False),
         {str(tmp_path / "elsewhere.csv"): "0" * 64},
+        [],
+        code_sha256(),
     )
     assert record["verdict"] == "error"
     assert "elsewhere.csv: cannot read it" in record["error"]
     assert "every Dask worker can read" in record["error"]
     assert json.loads((tmp_path / "run" / "result.json").read_text())["error"] == record["error"]
+
+
+@pytest.mark.parametrize(
+    ("plugins", "code", "message"),
+    [
+        ([], "0" * 64, "runs other code than the client (code_sha256 "),
+        (
+            [{"module": "qualify_plugin_gone", "file": "/nowhere/gone.py", "sha256": "0" * 64}],
+            None,
+            "--plugin /nowhere/gone.py: no such file; plug-ins must be on a path every Dask",
+        ),
+    ],
+    ids=["other-code", "plugin-not-found"],
+)
+def test_a_worker_of_other_code_or_without_the_plugins_says_so(
+    tmp_path: Path, plugins, code, message
+) -> None:
+    loaded = load_campaign(write_small(tmp_path, runs=1, duration=0.3))
+    spec = vars(expand(loaded)[0])
+    record = execute_run_on_worker(
+        spec,
+        str(tmp_path / "run"),
+        "small",
+        RecordingOptions(enabled=False),
+        {},
+        plugins,
+        code or code_sha256(),
+    )
+    assert record["verdict"] == "error" and message in record["error"]
+    assert record["error"].startswith("worker ")
+    assert json.loads((tmp_path / "run" / "result.json").read_text())["error"] == record["error"]
+
+
+def test_dask_workers_load_the_clients_plugins(tmp_path: Path, cluster, monkeypatch) -> None:
+    """A metric of a plug-in loaded with --plugin is judged on the workers, as on local
+    processes (the workers load it from its file)."""
+    monkeypatch.setattr(plugins, "_LOADED", {})  # this test's plug-in only
+    _, client = cluster
+    plugin = tmp_path / "bias_metric.py"
+    plugin.write_text(_recipe_code("Recipe 3"))
+    (tmp_path / "bias.yaml").write_text(BIAS_CAMPAIGN)
+    try:
+        load_plugin(str(plugin))
+        loaded = load_campaign(tmp_path / "bias.yaml")
+        run_campaign(loaded, expand(loaded), tmp_path / "local", jobs=1, progress=False)
+        run_campaign(
+            loaded,
+            expand(loaded),
+            tmp_path / "dask",
+            executor="dask",
+            client=client,
+            progress=False,
+        )
+    finally:
+        METRICS.pop("torque_bias_Nm", None)
+    (run,) = _runs(tmp_path / "dask" / "bias")
+    assert run["verdict"] == "pass" and run["code_sha256"] == code_sha256()
+    assert [run] == _runs(tmp_path / "local" / "bias")
 
 
 def test_an_unreachable_scheduler_is_a_clear_error(tmp_path: Path, capsys) -> None:

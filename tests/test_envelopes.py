@@ -85,6 +85,10 @@ def test_runs_of_different_lengths_and_a_saved_state_give_the_same_envelopes(
     edited = EnvelopeAccumulator(list(range(8)), 0.1)
     edited.load_state(tmp_path / "state.npz", {**{i: f"sha{i}" for i in range(8)}, 2: "new"})
     assert edited.included == {}
+    # a state saved under other code (other numbers): not used
+    other = EnvelopeAccumulator(list(range(8)), 0.1, "other code")
+    other.load_state(tmp_path / "state.npz", {i: f"sha{i}" for i in range(8)})
+    assert other.included == {}
 
 
 def test_a_runs_bins_are_its_samples_extremes_and_first_sample() -> None:

@@ -51,7 +51,7 @@ COMPARISON_FILE = "comparison.json"
 DEFAULT_MARGIN_TOLERANCE_PCT = 1.0
 DEFAULT_RUN_PAGES = 50  # changed runs given a page with signal overlays
 _MONTE_CARLO_LABEL = re.compile(r"(?:^|-)mc[0-9]{4,}$")  # expand's f"mc{draw:04d}"
-_TOOL_KEYS = ("qualify_version", "git_commit", "python", "packages", "plugins")
+_TOOL_KEYS = ("qualify_version", "git_commit", "code_sha256", "python", "packages", "plugins")
 
 
 class ComparisonError(QualifyError):
@@ -160,6 +160,7 @@ def _side(document: dict[str, Any], folder: str) -> dict[str, Any]:
         "format_version": document.get("format_version"),
         "qualify_version": provenance.get("qualify_version"),
         "git_commit": provenance.get("git_commit"),
+        "code_sha256": provenance.get("code_sha256"),
         "date_utc": provenance.get("date_utc"),
         "campaign_file": provenance.get("campaign_file"),
         "campaign_sha256": provenance.get("campaign_sha256"),

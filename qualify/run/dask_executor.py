@@ -5,8 +5,10 @@ JSON run specification. Workers read the campaign's input files (recorded
 profiles, hinge tables) and write their run's files under the output folder,
 so both must be on paths every worker can read and write (a shared
 filesystem; on one machine, any path). A worker checks its input files
-against the hashes the client computed and reports a clear error if it cannot
-read them. Each run directory has one writer; the client writes the
+against the hashes the client computed, loads the client's plug-ins from the
+same paths and checks that it runs the same code as the client
+(:func:`~qualify.sinks.results.code_sha256`); otherwise the run ends in error
+saying why. Each run directory has one writer; the client writes the
 campaign-level files. A worker that dies mid-run costs that run a retry
 (the scheduler reschedules it); results are the same as with local processes.
 """
@@ -20,10 +22,12 @@ from pathlib import Path
 from typing import Any
 
 from qualify.campaign.expand import input_files
-from qualify.errors import QualifyError
+from qualify.errors import PluginError, QualifyError
 from qualify.io.files import sha256_of, write_json
+from qualify.plugins import load_plugins_of, loaded_plugins
 from qualify.run.worker import RESULT_FILE, error_record, execute_run
 from qualify.sinks.recording import RecordingOptions
+from qualify.sinks.results import code_sha256
 
 SCHEDULER_ENV = "QUALIFY_DASK_SCHEDULER"
 
@@ -34,8 +38,23 @@ def execute_run_on_worker(
     campaign: str,
     recording: RecordingOptions,
     file_hashes: dict[str, str],
+    plugins: list[dict[str, Any]],
+    code: str,
 ) -> dict[str, Any]:
-    """``execute_run`` after checking that this worker reads the same input files as the client."""
+    """``execute_run`` after loading the client's ``plugins`` and checking that this worker
+    reads the same input files and runs the same ``code`` as the client
+    (:func:`~qualify.sinks.results.code_sha256`); otherwise the run's error record."""
+    problem = _worker_problem(file_hashes, plugins, code)
+    if problem is not None:
+        record = error_record(spec, f"worker {socket.gethostname()}: {problem}")
+        write_json(Path(run_dir) / RESULT_FILE, record)
+        return record
+    return execute_run(spec, run_dir, campaign, recording)
+
+
+def _worker_problem(
+    file_hashes: dict[str, str], plugins: list[dict[str, Any]], code: str
+) -> str | None:
     for path, expected in file_hashes.items():
         try:
             found = sha256_of(path)
@@ -44,14 +63,27 @@ def execute_run_on_worker(
         else:
             problem = "its content differs from the client's"
         if found != expected:
-            record = error_record(
-                spec,
-                f"worker {socket.gethostname()}: input file {path}: {problem}; campaign "
-                "files must be on a path every Dask worker can read",
+            return (
+                f"input file {path}: {problem}; campaign files must be on a path every Dask "
+                "worker can read"
             )
-            write_json(Path(run_dir) / RESULT_FILE, record)
-            return record
-    return execute_run(spec, run_dir, campaign, recording)
+    try:
+        loaded = load_plugins_of(plugins)
+    except PluginError as exc:
+        return f"{exc}; plug-ins must be on a path every Dask worker can read"
+    for mine, theirs in zip(loaded, plugins, strict=True):
+        if mine["sha256"] != theirs["sha256"]:
+            return (
+                f"plug-in {theirs['file']}: the worker's ({mine['file']}) differs from the "
+                "client's; every worker needs the same plug-ins"
+            )
+    if code_sha256() != code:
+        return (
+            f"it runs other code than the client (code_sha256 {code_sha256()[:12]}, the "
+            f"client's {code[:12]}): every worker needs the same qualify, Python and "
+            "numerical libraries"
+        )
+    return None
 
 
 @contextmanager
@@ -97,7 +129,7 @@ def run_on_dask(
     """Submit every (spec, run_dir) as a task and ``collect`` each record as it finishes."""
     from distributed import as_completed
 
-    futures = []
+    futures, plugins, code = [], loaded_plugins(), code_sha256()
     for spec, run_dir in pending:
         hashes = {path: sha256_of(path) for path in input_files(spec["data"])}
         futures.append(
@@ -108,6 +140,8 @@ def run_on_dask(
                 campaign,
                 recording,
                 hashes,
+                plugins,
+                code,
                 key=f"qualify-{campaign}-{spec['id']}-{spec['inputs_sha256'][:12]}-{spec['criteria_sha256'][:8]}",
                 pure=False,
                 retries=2,

@@ -64,7 +64,7 @@ from qualify.sinks.recording import (
     write_envelope_recording,
 )
 from qualify.sinks.report import render_campaign_page, render_run_pages
-from qualify.sinks.results import RESULTS_FORMAT, provenance
+from qualify.sinks.results import RESULTS_FORMAT, code_sha256, provenance
 
 MARKER = ".qualify-campaign"
 # the envelopes' state is saved at most this often while runs finish (what a killed campaign
@@ -120,9 +120,12 @@ def _write_failure(loaded: LoadedCampaign, folder: Path, exc: OSError) -> str:
     return f"{where}: cannot write the campaign's outputs ({exc.strerror})"
 
 
-def _finished(folder: Path, spec: RunSpec, recording: RecordingOptions) -> dict[str, Any] | None:
-    """The record of a run that need not run again: same inputs, every file it lists intact
-    (and its recording, when it kept its detail)."""
+def _finished(
+    folder: Path, spec: RunSpec, recording: RecordingOptions, code: str
+) -> dict[str, Any] | None:
+    """The record of a run that need not run again: same inputs, simulated by the same
+    ``code`` (:func:`~qualify.sinks.results.code_sha256`), every file it lists intact (and
+    its recording, when it kept its detail)."""
     run_dir = folder / "runs" / spec.id
     try:
         record = read_json(run_dir / RESULT_FILE)
@@ -139,6 +142,8 @@ def _finished(folder: Path, spec: RunSpec, recording: RecordingOptions) -> dict[
         spec.inputs_sha256,
         spec.criteria_sha256,
     ):
+        return None
+    if record.get("code_sha256") != code:  # other numbers: a campaign is of one code
         return None
     files = record.get("files")
     if not isinstance(files, dict) or not set(files) <= set(RUN_FILES):
@@ -321,17 +326,18 @@ def _execute(
     ids = [s.id for s in specs]  # in index order
     measured = [s.index for s in specs if s.data.get("measured")]  # judged on rig logs
     plan = planned_details(keep, loaded.campaign.seed, ids, rate, measured)
+    code = code_sha256()  # before the workers start: forked ones inherit it
     envelopes = None
     if keep.envelopes:
         sample = ranked_sample(loaded.campaign.seed, ids, keep.envelope_sample_runs, "envelopes")
         every = bin_size(rate, keep.envelope_rate_Hz)
-        envelopes = EnvelopeAccumulator(sample, every / rate)
+        envelopes = EnvelopeAccumulator(sample, every / rate, code)
         if resume:
             envelopes.load_state(folder / STATE_FILE, {s.index: s.inputs_sha256 for s in specs})
     records: dict[int, dict[str, Any]] = {}
     pending, missing = [], []  # missing: finished runs the saved envelopes do not hold
     for spec in specs:
-        done = _finished(folder, spec, recording) if resume else None
+        done = _finished(folder, spec, recording, code) if resume else None
         if done is None:
             pending.append(spec)
             continue

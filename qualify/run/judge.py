@@ -4,7 +4,9 @@
 evaluated on the same signals at the same rate as when the campaign ran.
 Signals stored at the control rate (and unchanged since, by their SHA-256)
 are read back; a run stored at a lower rate is simulated again, which is
-deterministic and so bit-identical, never judged on the decimated copy.
+deterministic and so bit-identical, never judged on the decimated copy. A run
+to simulate again that other code simulated (its ``code_sha256``) is refused:
+its numbers would change.
 
 It re-judges, never re-describes: when anything but the criteria changed
 since the runs were simulated (rig, actuator, profiles and their files'
@@ -49,7 +51,7 @@ from qualify.run.worker import (
 from qualify.sim import simulate
 from qualify.sinks.outputs import write_outputs
 from qualify.sinks.report import render_campaign_report
-from qualify.sinks.results import now_utc, read_results
+from qualify.sinks.results import code_sha256, now_utc, read_results
 
 MAX_LISTED_CHANGES = 200  # verdict changes kept in a judgement's provenance entry
 
@@ -140,32 +142,64 @@ def _check_same_simulations(
         )
 
 
+def _check_same_code(folder: Path, specs: list[RunSpec], stored: dict[str, dict]) -> None:
+    """Refuse (exit 2) when a run judge would simulate again was simulated by other code:
+    its numbers would change, not only its verdicts. A run judged on its stored signals
+    may come from other code (the judgement records the code that judged it)."""
+    code = code_sha256()
+    again = []
+    for spec in specs:
+        old = stored[spec.id]
+        if old.get("error") or old.get("code_sha256") == code:
+            continue
+        if _stored_files(asdict(spec), folder / "runs" / spec.id, old) is None:
+            again.append(spec.id)
+    if again:
+        listed = ", ".join(again[:5]) + (f" and {len(again) - 5} more" if len(again) > 5 else "")
+        raise CampaignError(
+            f"{folder}: {len(again)} runs ({listed}) were simulated by other qualify code "
+            f"than this one (code_sha256 {code[:12]}) and judge would simulate them again "
+            "(their signals are not stored at the control rate): their numbers would change, "
+            "not only their verdicts; run the campaign again with qualify run --resume, "
+            "which simulates them under this code"
+        )
+
+
 def _full_rate(spec: dict[str, Any]) -> bool:
     simulation = spec["data"]["simulation"]
     storage = simulation.get("storage_rate_Hz")
     return storage is None or storage == simulation["control_rate_Hz"]
 
 
+def _needs_baseline(spec: dict[str, Any]) -> bool:
+    return any(c["metric"] == "surplus_suppression_pct" for c in spec["data"]["criteria"])
+
+
+def _stored_files(spec: dict[str, Any], directory: Path, old: dict[str, Any]) -> list[Path] | None:
+    """The stored files a run is judged on (its signals, then its baseline if its criteria
+    need one), verified; None when it must be simulated again (its signals decimated or not
+    kept, ``detail: summary`` in :mod:`qualify.run.keep`, or a needed baseline missing)."""
+    signals = verified_run_file(directory, old, SIGNALS_FILE)  # a damaged file: refused
+    baseline = verified_run_file(directory, old, BASELINE_FILE)
+    files = [signals, baseline] if _needs_baseline(spec) else [signals]
+    if old.get("detail", FULL) != FULL or not _full_rate(spec) or None in files:
+        return None
+    return files
+
+
 def rejudge_run(spec: dict[str, Any], run_dir: str, old: dict[str, Any]) -> tuple[dict, bool]:
     """The run's record under its specification's criteria, and whether it was simulated
-    again (its stored signals being decimated, damaged, missing a needed baseline, or not
-    kept: ``detail: summary``, :mod:`qualify.run.keep`)."""
+    again (:func:`_stored_files`)."""
     directory, data = Path(run_dir), spec["data"]
     judged = {"criteria_sha256": spec["criteria_sha256"]}
     if old.get("error"):  # the run did not complete: its criteria stay unevaluated
-        return {**old, **error_record(spec, old["error"]), **judged}, False
-    signals_file = verified_run_file(directory, old, SIGNALS_FILE)
-    baseline_file = verified_run_file(directory, old, BASELINE_FILE)
-    needs_baseline = any(c["metric"] == "surplus_suppression_pct" for c in data["criteria"])
-    stored = (
-        old.get("detail", FULL) == FULL
-        and _full_rate(spec)
-        and signals_file is not None
-        and (not needs_baseline or baseline_file is not None)
-    )
-    if stored:
-        signals = pd.read_parquet(signals_file)
-        baseline = pd.read_parquet(baseline_file) if needs_baseline else None
+        record = {**old, **error_record(spec, old["error"]), **judged}
+        return {**record, "code_sha256": old.get("code_sha256")}, False
+    stored = _stored_files(spec, directory, old)
+    needs_baseline = _needs_baseline(spec)
+    if stored is not None:
+        signals = pd.read_parquet(stored[0])
+        baseline = pd.read_parquet(stored[1]) if needs_baseline else None
         context = build(data)[4]
     else:
         rig, controller, scenario, options, context = build(data)
@@ -175,7 +209,7 @@ def rejudge_run(spec: dict[str, Any], run_dir: str, old: dict[str, Any]) -> tupl
     verdict = worst_verdict([c["verdict"] for c in criteria])
     response = frequency_response(data["criteria"], signals, context)
     record = {**old, "criteria": criteria, "verdict": verdict, "frequency_response": response}
-    return {**record, **judged}, not stored
+    return {**record, **judged}, stored is None
 
 
 def judge_folder(folder: Path, campaign_file: Path | None = None, jobs: int = 1) -> Judgement:
@@ -213,6 +247,7 @@ def _judge_locked(folder: Path, campaign_file: Path | None, jobs: int) -> Judgem
                 f"{folder}: run {spec.id} has no {RESULT_FILE}; run the campaign again "
                 "with qualify run --resume"
             )
+    _check_same_code(folder, specs, stored)
     work = [(asdict(s), str(folder / "runs" / s.id), stored[s.id]) for s in specs]
     outcomes = map_in_workers(rejudge_run, work, jobs, before_fork=warm_up)
     runs = [record for record, _ in outcomes]
@@ -233,6 +268,7 @@ def _judge_locked(folder: Path, campaign_file: Path | None, jobs: int) -> Judgem
         campaign_file=str(loaded.path.resolve()),
         campaign_sha256=loaded.sha256,
         qualify_version=__version__,
+        code_sha256=code_sha256(),
         plugins=loaded_plugins(),
         date_utc=date,
     )
@@ -243,6 +279,7 @@ def _judge_locked(folder: Path, campaign_file: Path | None, jobs: int) -> Judgem
             "date_utc": provenance["date_utc"],
             "campaign_sha256": loaded.sha256,
             "qualify_version": __version__,
+            "code_sha256": code_sha256(),
             "plugins": loaded_plugins(),
             "verdict_before": previous["verdict"],
             "verdict_after": document["verdict"],

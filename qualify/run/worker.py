@@ -61,6 +61,7 @@ from qualify.sinks.parquet import (
 )
 from qualify.sinks.recording import RecordingOptions, application_id, write_run_recording
 from qualify.sinks.report import CHART_COLUMNS, compared_signals, render_run_page
+from qualify.sinks.results import code_sha256
 
 RESULT_FILE = "result.json"
 SPEC_FILE = "spec.json"
@@ -172,9 +173,10 @@ def judge(
 
 
 def record_header(spec: dict[str, Any]) -> dict[str, Any]:
-    """The fields every run record starts with, taken from its specification."""
+    """The fields every run record starts with: from its specification, and the SHA-256 of
+    the code that runs it (:func:`~qualify.sinks.results.code_sha256`)."""
     keys = ("id", "index", "seed", "parameters", "inputs_sha256", "criteria_sha256")
-    return {key: spec[key] for key in keys}
+    return {**{key: spec[key] for key in keys}, "code_sha256": code_sha256()}
 
 
 def error_record(spec: dict[str, Any], error: str) -> dict[str, Any]:

@@ -109,7 +109,8 @@ class EnvelopeAccumulator:
     :meth:`add` calls, nor on a run being added twice.
     """
 
-    def __init__(self, sample: list[int], bin_s: float) -> None:
+    def __init__(self, sample: list[int], bin_s: float, code_sha256: str = "") -> None:
+        self.code_sha256 = code_sha256  # of the code simulating the runs: a state is of one
         self.slots = {index: slot for slot, index in enumerate(sorted(sample))}
         self.bin_s = bin_s
         self.low = np.full((len(SIGNALS), 0), np.inf)
@@ -178,16 +179,19 @@ class EnvelopeAccumulator:
             "indices": indices,
             "inputs": np.array([self.included[i] for i in indices], dtype="U64"),
             "bin_s": np.array(self.bin_s),
+            "code": np.array(self.code_sha256),
         }
         atomic_write(path, lambda handle: np.savez(handle, **arrays), durable=False)
 
     def load_state(self, path: Path, inputs: dict[int, str]) -> None:
-        """Continue from a saved state whose runs still have the inputs they had (``inputs``:
-        run index -> SHA-256 now) and the same sample and bins; otherwise start afresh."""
+        """Continue from a saved state of the same code whose runs still have the inputs they
+        had (``inputs``: run index -> SHA-256 now) and the same sample and bins; otherwise
+        start afresh."""
         try:
             with np.load(path) as saved:
                 same = (
-                    list(saved["slots"]) == sorted(self.slots)
+                    str(saved["code"]) == self.code_sha256
+                    and list(saved["slots"]) == sorted(self.slots)
                     and float(saved["bin_s"]) == self.bin_s
                     and all(
                         inputs.get(int(i)) == str(sha)

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import datetime as dt
+import functools
+import hashlib
 import platform
 import re
 import subprocess
@@ -18,6 +20,7 @@ from qualify.plugins import loaded_plugins
 RUN_ID = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.=-]*")  # what expand makes; never a path
 RESULTS_FORMAT = 2  # of results.json; readers refuse another with a clear message
 _PACKAGES = ("numpy", "scipy", "numba", "pandas", "pydantic", "pyarrow", "rerun-sdk")
+_NUMERIC_PACKAGES = ("numpy", "scipy", "numba", "llvmlite", "pandas", "pyarrow")
 
 
 def _git(folder: Path, *args: str) -> str:
@@ -37,12 +40,39 @@ def git_commit(folder: Path) -> str | None:
     return f"{commit}-dirty" if dirty else commit
 
 
+def sources_sha256(root: Path) -> str:
+    """SHA-256 of the Python sources under ``root`` (each file's path, size and bytes, in
+    path order) and of the versions of Python and of the numerical libraries."""
+    digest = hashlib.sha256(f"python {platform.python_version()}\n".encode())
+    for name in _NUMERIC_PACKAGES:
+        try:
+            version = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            version = None
+        digest.update(f"{name} {version}\n".encode())
+    for path in sorted(root.rglob("*.py"), key=lambda p: p.relative_to(root).parts):
+        source = path.read_bytes()
+        digest.update(f"{path.relative_to(root).as_posix()} {len(source)}\n".encode())
+        digest.update(source)
+    return digest.hexdigest()
+
+
+@functools.cache
+def code_sha256() -> str:
+    """SHA-256 of the qualify code that simulates and judges a run in this process: the
+    package's Python sources and the versions of Python and of the numerical libraries
+    (:func:`sources_sha256`; plug-ins are named apart, in ``plugins``). ``--resume`` keeps
+    only runs simulated under the same code, so a campaign never mixes the numbers of two
+    versions of qualify."""
+    return sources_sha256(Path(__file__).resolve().parent.parent)
+
+
 def provenance(campaign_file: Path, sha256: str, seed: int) -> dict[str, Any]:
     """Where the results come from: campaign file and hash, software versions and the
     plug-ins loaded (``qualify --plugin``: module, file, SHA-256), date, seed;
-    ``simulated_under`` the campaign hash, date and version the runs were simulated with
-    (the same until ``qualify judge`` re-judges them) and ``judgements`` the re-judgements
-    since (none yet)."""
+    ``code_sha256`` (:func:`code_sha256`); ``simulated_under`` the campaign hash, date,
+    version and code the runs were simulated with (the same until ``qualify judge``
+    re-judges them) and ``judgements`` the re-judgements since (none yet)."""
     versions = {}
     for name in _PACKAGES:
         try:
@@ -55,6 +85,7 @@ def provenance(campaign_file: Path, sha256: str, seed: int) -> dict[str, Any]:
         "campaign_sha256": sha256,
         "qualify_version": __version__,
         "git_commit": git_commit(Path(__file__).resolve().parent),
+        "code_sha256": code_sha256(),
         "python": platform.python_version(),
         "packages": versions,
         "date_utc": date,
@@ -64,6 +95,7 @@ def provenance(campaign_file: Path, sha256: str, seed: int) -> dict[str, Any]:
             "campaign_sha256": sha256,
             "date_utc": date,
             "qualify_version": __version__,
+            "code_sha256": code_sha256(),
         },
         "judgements": [],
     }

@@ -11,11 +11,18 @@ from pathlib import Path
 import pytest
 import xmlschema
 
+import qualify
 from qualify import __version__
 from qualify.errors import OutputError
 from qualify.evaluate.criteria import not_evaluated
 from qualify.sinks.junit import class_part, write_junit, yield_text
-from qualify.sinks.results import RESULTS_FORMAT, provenance, read_results, write_results
+from qualify.sinks.results import (
+    RESULTS_FORMAT,
+    provenance,
+    read_results,
+    sources_sha256,
+    write_results,
+)
 from scripts.junit_schema import SCHEMA as SCHEMA_FILE
 
 CRITERION_Y = {"id": "Y", "metric": "torque_max_Nm", "limit": 0.3}
@@ -321,10 +328,13 @@ def test_provenance_names_the_campaign_the_software_and_the_date(tmp_path: Path)
         "rerun-sdk",
     }
     assert all(record["packages"].values())
+    code = sources_sha256(Path(qualify.__file__).parent)
+    assert record["code_sha256"] == code and len(code) == 64
     assert record["simulated_under"] == {
         "campaign_sha256": "cd" * 32,
         "date_utc": record["date_utc"],
         "qualify_version": __version__,
+        "code_sha256": code,
     }
     assert record["judgements"] == [] and record["date_utc"].endswith("+00:00")
     commit = record["git_commit"]
