@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from markupsafe import escape
 
 from qualify.cli import main
 from qualify.control import AdaptiveFuzzySlidingMode
@@ -365,6 +366,24 @@ def test_a_corrupt_log_is_not_judged_and_the_run_names_why(
     assert f"log.csv:{5000 + 1}: column 'Tmeas': not a number" in run["error"]
     assert "t = 0.5 s" in run["error"]
     assert all("not evaluated" in c["message"] for c in run["criteria"])
+
+
+def test_a_logs_warnings_are_on_the_campaign_page(tmp_path: Path, bench: pd.DataFrame) -> None:
+    """A reviewer reading the campaign page sees a log's implausible values, not only its
+    run's page."""
+    scaled = bench.copy()
+    scaled["torque_meas_Nm"] *= 1000.0  # kNm logged as Nm, say
+    write_csv(tmp_path / "log.csv", scaled)
+    document = _run(
+        write_campaign(tmp_path, "log.csv", "t_ms", model_check=False), tmp_path / "out"
+    )
+    [run] = document["runs"]
+    warnings = run["measured"]["warnings"]
+    assert any("more than twice what this rig can give" in w for w in warnings)
+    page = (tmp_path / "out" / "bench" / "index.html").read_text()
+    assert 'id="log-warnings-note"' in page and 'id="log-warnings"' in page
+    assert f'<a href="runs/{run["id"]}/index.html">{run["id"]}</a></td><td>' in page
+    assert str(escape("; ".join(warnings))) in page  # as Jinja escapes it
 
 
 @pytest.mark.parametrize(

@@ -845,6 +845,15 @@ def render_campaign_page(folder: Path) -> Path:
             if r["verdict"] == ERROR
         ],
         deviations_listed=DEVIATIONS_ON_INDEX,
+        log_warnings=[
+            {
+                "id": r["id"],
+                "warnings": r["measured"]["warnings"],
+                "page": r.get("detail", "full") == "full",
+            }
+            for r in runs
+            if (r.get("measured") or {}).get("warnings")
+        ],
         configuration=configuration,
         manifest=manifest[:MANIFEST_ON_INDEX],
         manifest_more=len(manifest) > MANIFEST_ON_INDEX,
