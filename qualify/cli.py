@@ -29,7 +29,7 @@ import time
 from pathlib import Path
 
 from qualify import __version__
-from qualify.errors import PluginError, QualifyError
+from qualify.errors import QualifyError
 
 EXIT_PASS, EXIT_FAIL, EXIT_INVALID, EXIT_INTERRUPTED, EXIT_TERMINATED = 0, 1, 2, 130, 143
 
@@ -133,16 +133,6 @@ def _run(args: argparse.Namespace) -> int:
     from qualify.run.dask_executor import SCHEDULER_ENV
 
     scheduler = args.scheduler or os.environ.get(SCHEDULER_ENV)
-    dask = [
-        str(c.path)
-        for c, _, _ in campaigns
-        if (args.executor or c.campaign.execution.executor) == "dask"
-    ]
-    if args.plugin and dask:
-        raise PluginError(
-            f"{', '.join(dask)}: plug-ins reach the local executor's forked workers only; "
-            "run with --executor local"
-        )
     status = EXIT_PASS
     summary: list[tuple[str, str, str, str, str]] = []
     for loaded, specs, _ in campaigns:

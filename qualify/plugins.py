@@ -20,7 +20,7 @@ from qualify.errors import PluginError
 from qualify.io.files import sha256_of
 
 _LOADED: dict[str, dict[str, Any]] = {}  # by file path: module name, path, SHA-256
-_FILE_MODULE = "qualify_plugin_"  # the module name of a plug-in loaded from its file
+_SOURCES: dict[str, str] = {}  # by file path: how it was loaded (its file, or a module name)
 
 
 def load_plugin(spec: str) -> dict[str, Any]:
@@ -31,7 +31,7 @@ def load_plugin(spec: str) -> dict[str, Any]:
         path = Path(spec).expanduser().resolve()
         if not path.is_file():
             raise PluginError(f"--plugin {spec}: no such file")
-        name = f"{_FILE_MODULE}{path.stem}"
+        name, source = f"qualify_plugin_{path.stem}", str(path)
         if str(path) not in _LOADED:
             module_spec = importlib.util.spec_from_file_location(name, path)
             if module_spec is None or module_spec.loader is None:
@@ -47,21 +47,35 @@ def load_plugin(spec: str) -> dict[str, Any]:
         module = _execute(spec, lambda: importlib.import_module(spec))
         if getattr(module, "__file__", None) is None:
             raise PluginError(f"--plugin {spec}: the module has no file to hash")
-        path, name = Path(module.__file__).resolve(), spec
+        path, name, source = Path(module.__file__).resolve(), spec, spec
     entry = _LOADED.setdefault(
         str(path), {"module": name, "file": str(path), "sha256": sha256_of(path)}
     )
+    _SOURCES.setdefault(str(path), source)
     return dict(entry)
 
 
-def load_plugins_of(entries: list[dict[str, Any]]) -> list[dict[str, Any]]:
-    """Load in this process the plug-ins of another's :func:`loaded_plugins` (a Dask worker
-    loads the client's): each from its file, or by its module name when it was loaded so.
-    Returns their entries here, in the same order (compare the SHA-256)."""
-    return [
-        load_plugin(entry["file"] if entry["module"].startswith(_FILE_MODULE) else entry["module"])
-        for entry in entries
-    ]
+def plugin_sources() -> list[tuple[str, str]]:
+    """How to load each loaded plug-in again in another process (its file, resolved, or its
+    module name) and its file's SHA-256, in the order they were loaded."""
+    return [(_SOURCES[path], entry["sha256"]) for path, entry in _LOADED.items()]
+
+
+def load_plugin_sources(sources: list[tuple[str, str]]) -> str | None:
+    """Load another process's :func:`plugin_sources` here (a Dask worker loads the
+    client's); what is wrong if one cannot be loaded or its file differs (None if none)."""
+    for source, sha256 in sources:
+        try:
+            entry = load_plugin(source)
+        except PluginError as exc:
+            return f"{exc}; plug-ins must be on a path every Dask worker can read"
+        if entry["sha256"] != sha256:
+            return (
+                f"plug-in {source}: this worker's ({entry['file']}, SHA-256 "
+                f"{entry['sha256'][:12]}) is not the client's ({sha256[:12]}); a worker loads "
+                "a plug-in once: give every worker the same file and restart the workers"
+            )
+    return None
 
 
 def _execute(spec: str, load: Any) -> Any:

@@ -12,6 +12,7 @@ import time
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -19,6 +20,7 @@ from qualify.campaign.expand import expand
 from qualify.campaign.loader import load_campaign
 from qualify.cli import main
 from qualify.sim.signals import SIGNAL_NAMES
+from qualify.sinks import results
 from qualify.sinks.results import code_sha256, sources_sha256
 from tests.campaign_files import SHIPPED, write_small
 
@@ -168,6 +170,10 @@ def test_resume_and_judge_refuse_the_runs_of_other_code(tmp_path: Path, capsys) 
         run["code_sha256"] = "0" * 64 if run["id"] == "pid-mc0000" else run["code_sha256"]
     results.write_text(json.dumps(document))
     before = results.read_bytes()
+    leftover = record_file.parent / "baseline.parquet"  # a file this run does not write
+    leftover.write_bytes(b"written by the other code")
+    state = np.load(out / "small" / ".envelopes-state.npz")
+    assert str(state["code"]) == code_sha256()  # the envelopes saved are of this code
     capsys.readouterr()
 
     # stored at 1 kHz of 10: judge would simulate it again, with other numbers
@@ -180,9 +186,13 @@ def test_resume_and_judge_refuse_the_runs_of_other_code(tmp_path: Path, capsys) 
     assert main(["run", str(campaign), "--out", str(out), "--jobs", "1", "--resume"]) == status
     assert f"{len(reference) - 1} resumed" in capsys.readouterr().out
     assert _runs_without_timing(out / "small") == reference
+    assert not leftover.exists()  # simulated again from an empty folder
+    assert not leftover.exists()  # simulated again from an empty folder
 
 
-def test_the_code_digest_follows_every_source_and_only_the_sources(tmp_path: Path) -> None:
+def test_the_code_digest_follows_every_source_and_only_the_sources(
+    tmp_path: Path, monkeypatch
+) -> None:
     package = ROOT / "qualify"
     copy = tmp_path / "qualify"
     shutil.copytree(package, copy, ignore=shutil.ignore_patterns("__pycache__"))
@@ -197,7 +207,20 @@ def test_the_code_digest_follows_every_source_and_only_the_sources(tmp_path: Pat
     kernel.write_text(source + "# a comment\n")
     assert sources_sha256(copy) != digest
     kernel.write_text(source)
+    (copy / "sim" / ".#kernel.py").symlink_to("nowhere")  # an editor's lock: not a source
+    assert sources_sha256(copy) == digest
     (copy / "sim" / "kernel.py").rename(copy / "sim" / "kernel2.py")
+    assert sources_sha256(copy) != digest
+    (copy / "sim" / "kernel2.py").rename(copy / "sim" / "kernel.py")
+    assert sources_sha256(copy) == digest
+    # another numerical library or Python: other code
+    version = results.metadata.version
+    monkeypatch.setattr(
+        results.metadata, "version", lambda n: "0" if n == "llvmlite" else version(n)
+    )
+    assert sources_sha256(copy) != digest
+    monkeypatch.undo()
+    monkeypatch.setattr(results.platform, "python_version", lambda: "3.99.0")
     assert sources_sha256(copy) != digest
 
 

@@ -20,6 +20,7 @@ import pytest
 
 from qualify.cli import main
 from qualify.run.compare import compare_documents, distribution_shift, matrix_point
+from qualify.sinks.results import code_sha256
 from tests.campaign_files import write_small
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -189,6 +190,15 @@ def test_results_from_another_qualify_of_the_same_format_compare(small, tmp_path
     assert status == 0
     assert comparison["inputs"]["tool"] == ['qualify_version: "0.1.0" -> "0.2.0"']
     assert comparison["b"]["qualify_version"] == "0.2.0"
+    assert comparison["a"]["code_sha256"] == comparison["b"]["code_sha256"] == code_sha256()
+    # simulated by other code, then judged by this one: the code that simulated them counts
+    document["provenance"]["simulated_under"]["code_sha256"] = "0" * 64
+    (b / "results.json").write_text(json.dumps(document))
+    status, comparison = _compare(small["a"], b, tmp_path / "cmp2")
+    assert comparison["b"]["code_sha256"] == "0" * 64
+    assert f'code_sha256: "{code_sha256()}" -> "{"0" * 64}"' in comparison["inputs"]["tool"]
+    html = (tmp_path / "cmp2" / "index.html").read_text()
+    assert f"<code>{code_sha256()[:12]}</code>" in html and f"<code>{'0' * 12}</code>" in html
 
 
 def test_a_changed_rig_parameter_is_named_and_the_distributions_compared(

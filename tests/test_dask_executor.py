@@ -19,7 +19,6 @@ from qualify.campaign.expand import expand  # noqa: E402
 from qualify.campaign.loader import load_campaign  # noqa: E402
 from qualify.cli import main  # noqa: E402
 from qualify.evaluate.metrics import METRICS  # noqa: E402
-from qualify.plugins import load_plugin  # noqa: E402
 from qualify.run.dask_executor import execute_run_on_worker  # noqa: E402
 from qualify.run.executor import run_campaign  # noqa: E402
 from qualify.sinks.recording import RecordingOptions  # noqa: E402
@@ -112,57 +111,73 @@ def test_a_worker_that_cannot_read_the_inputs_says_so(tmp_path: Path) -> None:
     assert json.loads((tmp_path / "run" / "result.json").read_text())["error"] == record["error"]
 
 
+EMPTY_PLUGIN = '"""A plug-in that adds nothing."""\n'
+
+
 @pytest.mark.parametrize(
-    ("plugins", "code", "message"),
+    ("plugin", "code", "message"),
     [
-        ([], "0" * 64, "runs other code than the client (code_sha256 "),
+        (None, "0" * 64, "runs other code than the client (code_sha256 "),
         (
-            [{"module": "qualify_plugin_gone", "file": "/nowhere/gone.py", "sha256": "0" * 64}],
+            ("/nowhere/gone.py", "0" * 64),
             None,
             "--plugin /nowhere/gone.py: no such file; plug-ins must be on a path every Dask",
         ),
+        (
+            ("{tmp}/empty_plugin.py", "0" * 64),
+            None,
+            "is not the client's (000000000000); a worker loads a plug-in once: give every "
+            "worker the same file and restart the workers",
+        ),
     ],
-    ids=["other-code", "plugin-not-found"],
+    ids=["other-code", "plugin-not-found", "plugin-differs"],
 )
 def test_a_worker_of_other_code_or_without_the_plugins_says_so(
-    tmp_path: Path, plugins, code, message
+    tmp_path: Path, monkeypatch, plugin, code, message
 ) -> None:
+    monkeypatch.setattr(plugins, "_LOADED", {})  # this test's plug-in only
+    (tmp_path / "empty_plugin.py").write_text(EMPTY_PLUGIN)
+    sources = [(plugin[0].format(tmp=tmp_path), plugin[1])] if plugin else []
     loaded = load_campaign(write_small(tmp_path, runs=1, duration=0.3))
     spec = vars(expand(loaded)[0])
-    record = execute_run_on_worker(
-        spec,
-        str(tmp_path / "run"),
-        "small",
-        RecordingOptions(enabled=False),
-        {},
-        plugins,
-        code or code_sha256(),
-    )
+    args = (RecordingOptions(enabled=False), {}, sources, code or code_sha256())
+    record = execute_run_on_worker(spec, str(tmp_path / "run"), "small", *args)
     assert record["verdict"] == "error" and message in record["error"]
     assert record["error"].startswith("worker ")
     assert json.loads((tmp_path / "run" / "result.json").read_text())["error"] == record["error"]
+    # an envelope-only task (a finished run's bins) leaves the run as it is
+    (tmp_path / "run" / "result.json").write_text("{}")
+    only = execute_run_on_worker(
+        {**spec, "envelope_only": True}, str(tmp_path / "run"), "small", *args
+    )
+    assert only == {
+        "index": spec["index"],
+        "inputs_sha256": spec["inputs_sha256"],
+        "envelope_only": True,
+        "_envelope": None,
+    }
+    assert (tmp_path / "run" / "result.json").read_text() == "{}"
 
 
-def test_dask_workers_load_the_clients_plugins(tmp_path: Path, cluster, monkeypatch) -> None:
-    """A metric of a plug-in loaded with --plugin is judged on the workers, as on local
-    processes (the workers load it from its file)."""
+def test_dask_workers_load_the_clients_plugins(tmp_path: Path, capsys, monkeypatch) -> None:
+    """``qualify --plugin ... run --executor dask``: a metric of the plug-in is judged on the
+    workers as on local processes (the workers load it from its file)."""
     monkeypatch.setattr(plugins, "_LOADED", {})  # this test's plug-in only
-    _, client = cluster
     plugin = tmp_path / "bias_metric.py"
     plugin.write_text(_recipe_code("Recipe 3"))
-    (tmp_path / "bias.yaml").write_text(BIAS_CAMPAIGN)
+    campaign = tmp_path / "bias.yaml"
+    campaign.write_text(BIAS_CAMPAIGN)
     try:
-        load_plugin(str(plugin))
-        loaded = load_campaign(tmp_path / "bias.yaml")
-        run_campaign(loaded, expand(loaded), tmp_path / "local", jobs=1, progress=False)
-        run_campaign(
-            loaded,
-            expand(loaded),
-            tmp_path / "dask",
-            executor="dask",
-            client=client,
-            progress=False,
-        )
+        for executor in ("local", "dask"):
+            argv = [
+                "--plugin",
+                str(plugin),
+                "run",
+                str(campaign),
+                "--out",
+                str(tmp_path / executor),
+            ]
+            assert main([*argv, "--executor", executor, "--jobs", "1", "--no-rerun"]) == 0
     finally:
         METRICS.pop("torque_bias_Nm", None)
     (run,) = _runs(tmp_path / "dask" / "bias")

@@ -51,11 +51,17 @@ COMPARISON_FILE = "comparison.json"
 DEFAULT_MARGIN_TOLERANCE_PCT = 1.0
 DEFAULT_RUN_PAGES = 50  # changed runs given a page with signal overlays
 _MONTE_CARLO_LABEL = re.compile(r"(?:^|-)mc[0-9]{4,}$")  # expand's f"mc{draw:04d}"
-_TOOL_KEYS = ("qualify_version", "git_commit", "code_sha256", "python", "packages", "plugins")
+_TOOL_KEYS = ("qualify_version", "git_commit", "python", "packages", "plugins")
 
 
 class ComparisonError(QualifyError):
     """Two folders that cannot be compared (exit status 2)."""
+
+
+def _simulating_code(provenance: dict[str, Any]) -> str | None:
+    """The code_sha256 the runs were simulated by (a judgement since changes the top-level
+    one, not this); None for results written before qualify recorded it."""
+    return (provenance.get("simulated_under") or {}).get("code_sha256")
 
 
 def _finite(value: Any) -> float | None:
@@ -160,7 +166,7 @@ def _side(document: dict[str, Any], folder: str) -> dict[str, Any]:
         "format_version": document.get("format_version"),
         "qualify_version": provenance.get("qualify_version"),
         "git_commit": provenance.get("git_commit"),
-        "code_sha256": provenance.get("code_sha256"),
+        "code_sha256": _simulating_code(provenance),
         "date_utc": provenance.get("date_utc"),
         "campaign_file": provenance.get("campaign_file"),
         "campaign_sha256": provenance.get("campaign_sha256"),
@@ -536,8 +542,14 @@ def input_differences(a: dict[str, Any], b: dict[str, Any]) -> dict[str, Any]:
             {c["id"]: c for c in a["criteria"]}, {c["id"]: c for c in b["criteria"]}
         ),
         "tool": differences(
-            {k: a["provenance"].get(k) for k in _TOOL_KEYS},
-            {k: b["provenance"].get(k) for k in _TOOL_KEYS},
+            {
+                **{k: a["provenance"].get(k) for k in _TOOL_KEYS},
+                "code_sha256": _simulating_code(a["provenance"]),
+            },
+            {
+                **{k: b["provenance"].get(k) for k in _TOOL_KEYS},
+                "code_sha256": _simulating_code(b["provenance"]),
+            },
         ),
         "runs_from_other_inputs": sum(
             ra.get("inputs_sha256") != rb.get("inputs_sha256") for ra, rb in matched

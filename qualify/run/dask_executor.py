@@ -22,9 +22,9 @@ from pathlib import Path
 from typing import Any
 
 from qualify.campaign.expand import input_files
-from qualify.errors import PluginError, QualifyError
+from qualify.errors import QualifyError
 from qualify.io.files import sha256_of, write_json
-from qualify.plugins import load_plugins_of, loaded_plugins
+from qualify.plugins import load_plugin_sources, plugin_sources
 from qualify.run.worker import RESULT_FILE, error_record, execute_run
 from qualify.sinks.recording import RecordingOptions
 from qualify.sinks.results import code_sha256
@@ -38,22 +38,31 @@ def execute_run_on_worker(
     campaign: str,
     recording: RecordingOptions,
     file_hashes: dict[str, str],
-    plugins: list[dict[str, Any]],
+    plugins: list[tuple[str, str]],
     code: str,
 ) -> dict[str, Any]:
-    """``execute_run`` after loading the client's ``plugins`` and checking that this worker
-    reads the same input files and runs the same ``code`` as the client
-    (:func:`~qualify.sinks.results.code_sha256`); otherwise the run's error record."""
+    """``execute_run`` after loading the client's ``plugins``
+    (:func:`~qualify.plugins.plugin_sources`) and checking that this worker reads the same
+    input files and runs the same ``code`` as the client
+    (:func:`~qualify.sinks.results.code_sha256`); otherwise the run's error record (for
+    an envelope-only task, no envelope bins and nothing written: the run stays as it is)."""
     problem = _worker_problem(file_hashes, plugins, code)
-    if problem is not None:
-        record = error_record(spec, f"worker {socket.gethostname()}: {problem}")
-        write_json(Path(run_dir) / RESULT_FILE, record)
-        return record
-    return execute_run(spec, run_dir, campaign, recording)
+    if problem is None:
+        return execute_run(spec, run_dir, campaign, recording)
+    if spec.get("envelope_only"):
+        return {
+            "index": spec["index"],
+            "inputs_sha256": spec["inputs_sha256"],
+            "envelope_only": True,
+            "_envelope": None,
+        }
+    record = error_record(spec, f"worker {socket.gethostname()}: {problem}")
+    write_json(Path(run_dir) / RESULT_FILE, record)
+    return record
 
 
 def _worker_problem(
-    file_hashes: dict[str, str], plugins: list[dict[str, Any]], code: str
+    file_hashes: dict[str, str], plugins: list[tuple[str, str]], code: str
 ) -> str | None:
     for path, expected in file_hashes.items():
         try:
@@ -67,23 +76,14 @@ def _worker_problem(
                 f"input file {path}: {problem}; campaign files must be on a path every Dask "
                 "worker can read"
             )
-    try:
-        loaded = load_plugins_of(plugins)
-    except PluginError as exc:
-        return f"{exc}; plug-ins must be on a path every Dask worker can read"
-    for mine, theirs in zip(loaded, plugins, strict=True):
-        if mine["sha256"] != theirs["sha256"]:
-            return (
-                f"plug-in {theirs['file']}: the worker's ({mine['file']}) differs from the "
-                "client's; every worker needs the same plug-ins"
-            )
-    if code_sha256() != code:
-        return (
+    problem = load_plugin_sources(plugins)
+    if problem is None and code_sha256() != code:
+        problem = (
             f"it runs other code than the client (code_sha256 {code_sha256()[:12]}, the "
             f"client's {code[:12]}): every worker needs the same qualify, Python and "
             "numerical libraries"
         )
-    return None
+    return problem
 
 
 @contextmanager
@@ -129,7 +129,7 @@ def run_on_dask(
     """Submit every (spec, run_dir) as a task and ``collect`` each record as it finishes."""
     from distributed import as_completed
 
-    futures, plugins, code = [], loaded_plugins(), code_sha256()
+    futures, plugins, code = [], plugin_sources(), code_sha256()
     for spec, run_dir in pending:
         hashes = {path: sha256_of(path) for path in input_files(spec["data"])}
         futures.append(

@@ -339,6 +339,8 @@ def _execute(
     for spec in specs:
         done = _finished(folder, spec, recording, code) if resume else None
         if done is None:
+            if resume:  # what a damaged run or other code left must not be listed as its
+                shutil.rmtree(folder / "runs" / spec.id, ignore_errors=True)
             pending.append(spec)
             continue
         records[spec.index] = done

@@ -42,7 +42,8 @@ def git_commit(folder: Path) -> str | None:
 
 def sources_sha256(root: Path) -> str:
     """SHA-256 of the Python sources under ``root`` (each file's path, size and bytes, in
-    path order) and of the versions of Python and of the numerical libraries."""
+    path order; hidden files left out) and of the versions of Python and of the numerical
+    libraries."""
     digest = hashlib.sha256(f"python {platform.python_version()}\n".encode())
     for name in _NUMERIC_PACKAGES:
         try:
@@ -50,7 +51,8 @@ def sources_sha256(root: Path) -> str:
         except metadata.PackageNotFoundError:
             version = None
         digest.update(f"{name} {version}\n".encode())
-    for path in sorted(root.rglob("*.py"), key=lambda p: p.relative_to(root).parts):
+    sources = [p for p in root.rglob("*.py") if not p.name.startswith(".")]  # no editor locks
+    for path in sorted(sources, key=lambda p: p.relative_to(root).parts):
         source = path.read_bytes()
         digest.update(f"{path.relative_to(root).as_posix()} {len(source)}\n".encode())
         digest.update(source)
