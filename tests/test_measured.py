@@ -368,6 +368,16 @@ def test_a_corrupt_log_is_not_judged_and_the_run_names_why(
     assert all("not evaluated" in c["message"] for c in run["criteria"])
 
 
+def test_validate_says_its_cost_leaves_the_logs_length_out(
+    tmp_path: Path, bench: pd.DataFrame, capsys
+) -> None:
+    write_csv(tmp_path / "log.csv", bench)
+    assert main(["validate", str(write_campaign(tmp_path, "log.csv", "t_ms"))]) == 0
+    assert "ok, 1 run(s) (1 judged on rig logs, counted without their length: the time " in (
+        capsys.readouterr().out
+    )
+
+
 def test_a_logs_warnings_are_on_the_campaign_page(tmp_path: Path, bench: pd.DataFrame) -> None:
     """A reviewer reading the campaign page sees a log's implausible values, not only its
     run's page."""

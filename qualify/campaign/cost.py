@@ -41,11 +41,18 @@ class Cost:
     worker_bytes: float  # peak memory of one worker process
     disk_bytes: float  # every output file (the failing runs beyond the keep policy's count aside)
     cpu_s: float  # summed over the workers
+    measured: int = 0  # of the runs, those judged on rig logs (counted without their length)
 
     def summary(self, jobs: int) -> str:
         """One line for ``validate`` and ``run``."""
+        logs = (
+            f" ({self.measured} judged on rig logs, counted without their length: the time "
+            "and disk below leave out their signals and model checks)"
+            if self.measured
+            else ""
+        )
         return (
-            f"{self.runs} run(s), {quantity(self.simulated_s, 's')} simulated; "
+            f"{self.runs} run(s){logs}, {quantity(self.simulated_s, 's')} simulated; "
             f"{_duration(self.cpu_s / max(1, min(jobs, self.runs)))} on {jobs} worker(s) "
             "(with the kernel compiled), "
             f"{quantity(self.worker_bytes, 'B')} a worker, {quantity(self.disk_bytes, 'B')} "
@@ -125,6 +132,7 @@ def estimate(loaded: LoadedCampaign) -> Cost:
         + logs * PAGE_BYTES,
         cpu_s=runs * (steps * substeps * SECONDS_PER_STEP * baseline + SECONDS_PER_RUN)
         + logs * SECONDS_PER_RUN,
+        measured=logs,
     )
 
 

@@ -127,6 +127,9 @@ memory per control period of a run, 5 bytes per stored value, 27.5 bytes per
 logged value (a run's recording, its only copy), 150 kB of pages per run that
 keeps its detail and 6 kB for one that does not (the keep policy, below); the
 disk estimate is checked to be within a factor of two of what a campaign writes.
+A run judged on a rig log (`measured`) is counted without its log's length (the
+log is not read to validate): the line says so, and the time and disk it gives
+leave out that run's signals and model check.
 
 ## Which runs keep their detail (`keep:`)
 
