@@ -296,7 +296,7 @@ def _judge_locked(folder: Path, campaign_file: Path | None, jobs: int) -> Judgem
         "runs": {runs[i]["id"]: why for i, why in kept.items()},
     }
     missing = tuple(runs[i]["id"] for i in kept if runs[i].get("detail", FULL) != FULL)
-    unkept = sum(r.get("detail", FULL) != FULL and not r.get("error") for r in runs)
+    unkept = sum(r.get("detail", FULL) != FULL for r in runs)  # an errored run keeps it
     for key in ("recording", "recording_error"):  # the campaign's recording is not re-made
         if key in previous:
             document[key] = previous[key]

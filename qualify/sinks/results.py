@@ -52,7 +52,7 @@ def sources_sha256(root: Path) -> str:
             version = None
         digest.update(f"{name} {version}\n".encode())
     sources = [p for p in root.rglob("*.py") if not p.name.startswith(".")]  # no editor locks
-    for path in sorted(sources, key=lambda p: p.relative_to(root).parts):
+    for path in sorted(sources):  # paths sort by their parts
         source = path.read_bytes()
         digest.update(f"{path.relative_to(root).as_posix()} {len(source)}\n".encode())
         digest.update(source)

@@ -6,6 +6,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import pytest
+
 from qualify.cli import main
 from qualify.run.judge import judge_folder
 from qualify.sinks.results import code_sha256
@@ -19,11 +21,12 @@ def _results(folder: Path) -> dict:
     return json.loads((folder / "results.json").read_text())
 
 
-def _as_if_simulated_by_other_code(folder: Path) -> None:
+def _as_if_simulated_by_other_code(folder: Path, runs: int | None = None) -> None:
+    """The first ``runs`` runs (all if None) as if simulated by other code."""
     document = _results(folder)
     document["provenance"]["code_sha256"] = OTHER
     document["provenance"]["simulated_under"]["code_sha256"] = OTHER
-    for run in document["runs"]:
+    for run in document["runs"][:runs]:
         run["code_sha256"] = OTHER
     (folder / "results.json").write_text(json.dumps(document))
 
@@ -48,21 +51,29 @@ def test_runs_of_other_code_judged_on_their_stored_signals(tmp_path: Path) -> No
     assert after["provenance"]["judgements"][-1]["code_sha256"] == code_sha256()
 
 
-def test_runs_of_other_code_judge_would_simulate_again_are_refused(tmp_path: Path, capsys) -> None:
+@pytest.mark.parametrize(
+    ("runs", "listed"),
+    [
+        (5, "5 runs (afsmc-mc0000, afsmc-mc0001, afsmc-mc0002, pid-mc0000, pid-mc0001)"),
+        (6, "6 runs (afsmc-mc0000, afsmc-mc0001, afsmc-mc0002, pid-mc0000, pid-mc0001 and 1 more)"),
+    ],
+)
+def test_runs_of_other_code_judge_would_simulate_again_are_refused(
+    tmp_path: Path, capsys, runs: int, listed: str
+) -> None:
     campaign = write_small(tmp_path, runs=3, duration=0.3)  # 6 runs stored at 1 kHz of 10
     main(["run", str(campaign), "--out", str(tmp_path / "out"), "--jobs", "1", "--no-rerun"])
     folder = tmp_path / "out" / "small"
-    _as_if_simulated_by_other_code(folder)
+    _as_if_simulated_by_other_code(folder, runs)
     before = (folder / "results.json").read_bytes()
     capsys.readouterr()
 
     assert main(["judge", str(folder), "--jobs", "1"]) == 2
     (line,) = capsys.readouterr().err.strip().splitlines()
-    assert (
-        "6 runs (afsmc-mc0000, afsmc-mc0001, afsmc-mc0002, pid-mc0000, pid-mc0001 and 1 more) "
-        f"were simulated by other qualify code than this one (code_sha256 {code_sha256()[:12]})"
-    ) in line
     assert line.endswith(
+        f"{folder}: {listed} were simulated by other qualify code than this one (code_sha256 "
+        f"{code_sha256()[:12]}) and judge would simulate them again (their signals are not "
+        "stored at the control rate): their numbers would change, not only their verdicts; "
         "run the campaign again with qualify run --resume, which simulates them under this code"
     )
     assert (folder / "results.json").read_bytes() == before
