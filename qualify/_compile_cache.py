@@ -47,6 +47,8 @@ def compiled_sources(package: Path = _PACKAGE) -> list[Path]:
     """The sources compiled code can depend on: modules using numba and what they import."""
     files = {}
     for path in package.rglob("*.py"):
+        if path.name.startswith("."):  # an editor's lock or backup, not a module
+            continue
         parts = path.relative_to(package.parent).with_suffix("").parts
         files[".".join(parts[:-1] if parts[-1] == "__init__" else parts)] = path
     texts = {path: path.read_text() for path in files.values()}

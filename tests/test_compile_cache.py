@@ -47,6 +47,13 @@ def test_the_kernel_and_what_it_imports_are_keyed(copy: Path) -> None:
         assert module not in keyed
 
 
+def test_an_editors_lock_file_is_not_a_source(copy: Path) -> None:
+    before = source_hash(copy)
+    (copy / "sim" / ".#kernel.py").symlink_to("user@host.1234")  # emacs's, dangling
+    (copy / "sim" / ".kernel.py").write_text("import numba  # a backup, never imported\n")
+    assert source_hash(copy) == before
+
+
 @pytest.mark.parametrize(
     ("module", "changes"),
     [
