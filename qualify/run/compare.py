@@ -64,6 +64,14 @@ def _simulating_code(provenance: dict[str, Any]) -> str | None:
     return (provenance.get("simulated_under") or {}).get("code_sha256")
 
 
+def _tool(provenance: dict[str, Any]) -> dict[str, Any]:
+    """What of the provenance names the tool the runs came from (``inputs.tool``)."""
+    return {
+        **{k: provenance.get(k) for k in _TOOL_KEYS},
+        "code_sha256": _simulating_code(provenance),
+    }
+
+
 def _finite(value: Any) -> float | None:
     """A number, or None for anything else (strict JSON holds no NaN or Infinity)."""
     if isinstance(value, bool) or not isinstance(value, int | float):
@@ -541,16 +549,7 @@ def input_differences(a: dict[str, Any], b: dict[str, Any]) -> dict[str, Any]:
         "criteria": differences(
             {c["id"]: c for c in a["criteria"]}, {c["id"]: c for c in b["criteria"]}
         ),
-        "tool": differences(
-            {
-                **{k: a["provenance"].get(k) for k in _TOOL_KEYS},
-                "code_sha256": _simulating_code(a["provenance"]),
-            },
-            {
-                **{k: b["provenance"].get(k) for k in _TOOL_KEYS},
-                "code_sha256": _simulating_code(b["provenance"]),
-            },
-        ),
+        "tool": differences(_tool(a["provenance"]), _tool(b["provenance"])),
         "runs_from_other_inputs": sum(
             ra.get("inputs_sha256") != rb.get("inputs_sha256") for ra, rb in matched
         ),

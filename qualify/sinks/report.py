@@ -341,6 +341,12 @@ def render_run_page(
 # ----------------------------------------------------------------------------- campaign page
 
 
+def _has_detail(run: dict[str, Any]) -> bool:
+    """Whether a run kept its detail (its page among it; records before the keep policy
+    did)."""
+    return run.get("detail", "full") == "full"
+
+
 def _artifact(name: str) -> bool:
     """Whether a file of this name is listed: not a page, not hidden (the envelopes' state)."""
     return not name.startswith(".") and not name.endswith(".html")
@@ -464,7 +470,7 @@ def render_run_pages(folder: Path, jobs: int = 1, missing_only: bool = False) ->
     """Every run's page (or only those not written yet), on ``jobs`` processes; a run that
     kept no detail (``detail: summary``, :mod:`qualify.run.keep`) has none."""
     document = _results(folder)
-    runs = [r for r in document["runs"] if r.get("detail", "full") == "full"]
+    runs = [r for r in document["runs"] if _has_detail(r)]
     if missing_only:
         runs = [r for r in runs if not (folder / "runs" / r["id"] / "index.html").is_file()]
     pages = [(folder, document["campaign"]["name"], r) for r in runs]
@@ -549,7 +555,7 @@ def _run_matrix(
             text, key = _parameter_cell(values[p][i])
             cells.append(text)
             row_keys.append(key)
-        rows.append([r["verdict"][0], int(r.get("detail", "full") == "full"), *cells])
+        rows.append([r["verdict"][0], int(_has_detail(r)), *cells])
         keys.append(row_keys)
     verdict_column = 1 + len(varying)
     orders = {}
@@ -580,7 +586,7 @@ def _envelope_charts(folder: Path, document: dict[str, Any]) -> list[str]:
     worst: dict[str, list[str]] = {}  # run -> the criteria it is the worst of
     for s in document["statistics"]:
         run = by_id.get(s.get("worst_run") or "")
-        if run is not None and run.get("detail", "full") == "full":
+        if run is not None and _has_detail(run):
             worst.setdefault(run["id"], []).append(s["id"])
     overlays = {}
     for run_id in worst:
@@ -840,7 +846,7 @@ def render_campaign_page(folder: Path) -> Path:
         envelope_sample=(document.get("kept") or {}).get("policy", {}).get("envelope_sample_runs"),
         idealisations=idealised,
         deviations=[
-            {"id": r["id"], "reason": _error_reason(r), "page": r.get("detail", "full") == "full"}
+            {"id": r["id"], "reason": _error_reason(r), "page": _has_detail(r)}
             for r in runs
             if r["verdict"] == ERROR
         ],
@@ -849,7 +855,7 @@ def render_campaign_page(folder: Path) -> Path:
             {
                 "id": r["id"],
                 "warnings": r["measured"]["warnings"],
-                "page": r.get("detail", "full") == "full",
+                "page": _has_detail(r),
             }
             for r in runs
             if (r.get("measured") or {}).get("warnings")

@@ -40,17 +40,21 @@ def git_commit(folder: Path) -> str | None:
     return f"{commit}-dirty" if dirty else commit
 
 
+def _version(package: str) -> str | None:
+    """The installed version of ``package`` (None if it is not installed)."""
+    try:
+        return metadata.version(package)
+    except metadata.PackageNotFoundError:
+        return None
+
+
 def sources_sha256(root: Path) -> str:
     """SHA-256 of the Python sources under ``root`` (each file's path, size and bytes, in
     path order; hidden files left out) and of the versions of Python and of the numerical
     libraries."""
     digest = hashlib.sha256(f"python {platform.python_version()}\n".encode())
     for name in _NUMERIC_PACKAGES:
-        try:
-            version = metadata.version(name)
-        except metadata.PackageNotFoundError:
-            version = None
-        digest.update(f"{name} {version}\n".encode())
+        digest.update(f"{name} {_version(name)}\n".encode())
     sources = [p for p in root.rglob("*.py") if not p.name.startswith(".")]  # no editor locks
     for path in sorted(sources):  # paths sort by their parts
         source = path.read_bytes()
@@ -75,12 +79,7 @@ def provenance(campaign_file: Path, sha256: str, seed: int) -> dict[str, Any]:
     ``code_sha256`` (:func:`code_sha256`); ``simulated_under`` the campaign hash, date,
     version and code the runs were simulated with (the same until ``qualify judge``
     re-judges them) and ``judgements`` the re-judgements since (none yet)."""
-    versions = {}
-    for name in _PACKAGES:
-        try:
-            versions[name] = metadata.version(name)
-        except metadata.PackageNotFoundError:
-            versions[name] = None
+    versions = {name: _version(name) for name in _PACKAGES}
     date = now_utc()
     return {
         "campaign_file": str(campaign_file),
