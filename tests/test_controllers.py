@@ -64,6 +64,20 @@ def test_fuzzy_input_ranges_are_validated() -> None:
     assert np.all(np.isfinite(xi)) and xi.sum() == pytest.approx(1.0, abs=1e-12)
 
 
+def test_narrow_sets_far_outside_their_range_give_the_edge_set_everything() -> None:
+    # sigma = 0.05 spacing: 100 Nm below the first centre, exp(d r - r^2/2) underflows to 0
+    system = FuzzySystem(
+        inputs=[FuzzyInput(signal="torque", minimum=100, maximum=150, sets=5, width_factor=0.05)]
+    )
+    for torque, edge in [(0.0, 0), (-1e4, 0), (1e4, 4), (400.0, 4)]:
+        xi = _basis(system, 0.0, torque)
+        assert xi.tolist() == [float(j == edge) for j in range(5)]
+    # with no load the torque stays near 0, far below that range: the run completes
+    controller = AdaptiveFuzzySlidingMode(fuzzy=system)
+    result = simulate(Rig(), controller, Scenario(0.2, "coupled", profile=SineProfile()))
+    assert np.all(np.isfinite(result.signals.torque_load_Nm))
+
+
 def test_structure_invariance_feedforward_cancels_the_surplus_torque() -> None:
     """Feedforward alone (no feedback), no friction: the loading motor moves with the actuator."""
     motion = Scenario(

@@ -157,7 +157,9 @@ def _memberships(
     r = spacing / sigma and decay = exp(-r^2):
     mu_{j+1} / mu_j = exp(d r - r^2 / 2) decay^(j - j*) and
     mu_{j-1} / mu_j = exp(-d r - r^2 / 2) decay^(j* - j); the second start factor is
-    decay over the first. Far outside the range the nearest set takes it all.
+    decay over the first. Far outside the range the nearest set takes it all: the
+    exponent is clamped to [-700, 700], so exp stays finite and non-zero (far below the
+    first centre, with narrow sets, it underflowed to 0 and ``decay / up`` divided by it).
     """
     nearest = math.floor((x - c0) * inverse_spacing + 0.5)
     nearest = min(max(nearest, 0), sets - 1)
@@ -167,7 +169,7 @@ def _memberships(
     input_mu = mu[at : at + sets]
     input_mu[nearest] = 1.0
     total = 1.0
-    up = math.exp(min(d * r - 0.5 * r * r, 700.0))
+    up = math.exp(min(max(d * r - 0.5 * r * r, -700.0), 700.0))
     factor = up
     value = 1.0
     above = input_mu[nearest + 1 :]
