@@ -240,12 +240,6 @@ def execute_run(
         else:
             result = simulate(rig, controller, scenario, options)
             signals, substeps = result.signals, result.substeps
-            flight = flight_series(
-                scenario.profile,
-                scenario.load,
-                signals.time_s.to_numpy(),
-                signals.theta_a_meas_rad.to_numpy(),
-            )
         if isinstance(scenario.profile, RecordedProfile):  # columns.extra, resampled
             extra = scenario.profile.extra(signals.time_s.to_numpy())
         baseline = None
@@ -263,6 +257,13 @@ def execute_run(
         full = detail.keeps(verdict)
         if spec.get("envelope_every") and enveloped(data):
             bins = contribution(signals, spec["envelope_every"])
+        if flight is None and (full or detail.summary_every is not None):  # for what is stored
+            flight = flight_series(
+                scenario.profile,
+                scenario.load,
+                signals.time_s.to_numpy(),
+                signals.theta_a_meas_rad.to_numpy(),
+            )
         if full:
             stored_every = _store_full(directory, data, spec, campaign, signals, baseline, flight)
             if extra:

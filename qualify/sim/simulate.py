@@ -18,7 +18,7 @@ from qualify.control.dispatch import controller_argument
 from qualify.control.interface import TorqueController
 from qualify.control.servo import servo_constants
 from qualify.errors import ParameterError, SimulationDiverged
-from qualify.jit import uncached
+from qualify.jit import jit, uncached
 from qualify.loads import LoadCalculator, LoadReference, load_reference
 from qualify.profiles import Profile
 from qualify.rig.friction import FrictionBundle, FrictionModel, friction_argument
@@ -148,20 +148,29 @@ def spectral_radius(p: PlantConstants, friction, mode: int) -> float:
 
     ``friction`` is the friction model's compiled argument.
     """
-    rates = derivatives if isinstance(friction, FrictionBundle) else uncached(derivatives)
+    jacobian = (
+        _jacobian_at_rest if isinstance(friction, FrictionBundle) else uncached(_jacobian_at_rest)
+    )
+    return float(np.max(np.abs(np.linalg.eigvals(jacobian(p, friction, mode)))))
+
+
+@jit
+def _jacobian_at_rest(p: PlantConstants, friction, mode: int) -> np.ndarray:
+    """d(rates)/d(state) of the 10 dynamic states at rest, central differences of 1e-6
+    (one compiled call: twenty calls from Python cost more than the differences)."""
     n = 10  # the dynamic states; the energy integrals feed nothing back
-    x0 = np.zeros(N_STATES)
+    eps = 1e-6
     jac = np.zeros((n, n))
     d_plus, d_minus = np.zeros(N_STATES), np.zeros(N_STATES)
     for j in range(n):
-        eps = 1e-6
-        xp, xm = x0.copy(), x0.copy()
+        xp, xm = np.zeros(N_STATES), np.zeros(N_STATES)
         xp[j] += eps
         xm[j] -= eps
-        rates(xp, 0.0, 0.0, mode, 0.0, 0.0, p, friction, d_plus)
-        rates(xm, 0.0, 0.0, mode, 0.0, 0.0, p, friction, d_minus)
-        jac[:, j] = (d_plus[:n] - d_minus[:n]) / (2 * eps)
-    return float(np.max(np.abs(np.linalg.eigvals(jac))))
+        derivatives(xp, 0.0, 0.0, mode, 0.0, 0.0, p, friction, d_plus)
+        derivatives(xm, 0.0, 0.0, mode, 0.0, 0.0, p, friction, d_minus)
+        for i in range(n):
+            jac[i, j] = (d_plus[i] - d_minus[i]) / (2 * eps)
+    return jac
 
 
 def choose_substeps(
