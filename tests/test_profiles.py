@@ -188,3 +188,17 @@ def test_shipped_profiles_load(name: str) -> None:
     angle, _, _ = profile.command(t)
     assert 5.0 < np.degrees(np.abs(angle)).max() < 8.0
     assert profile.conditions(t).mach.min() > 0.5
+
+
+def test_a_synthetic_profile_on_the_control_grid_is_its_command_computed_once() -> None:
+    dt = 1e-4
+    t = np.arange(100_000) * dt
+    manoeuvre = ManoeuvreProfile()
+    table = manoeuvre.command_on_grid(t.size, dt)
+    for cached, computed in zip(table, manoeuvre.command(t), strict=True):
+        assert np.array_equal(cached, computed) and not cached.flags.writeable
+    assert ManoeuvreProfile().command_on_grid(t.size, dt)[0] is table[0]  # equal fields: shared
+    scaled = ManoeuvreProfile(scale=0.5).command_on_grid(t.size, dt)
+    assert np.array_equal(scaled[0], 0.5 * table[0])
+    with pytest.raises(ValueError, match="read-only"):
+        table[0][0] = 1.0

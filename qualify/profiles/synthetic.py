@@ -7,6 +7,7 @@ conditions (:class:`ConstantFlight`) for the aerodynamic load calculator.
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 from collections.abc import Callable
@@ -86,6 +87,20 @@ class _Synthetic(StrictModel):
     def conditions(self, t: np.ndarray) -> FlightConditions:
         """Flight conditions at times t."""
         return self.flight.at(t)
+
+    def command_on_grid(self, n_steps: int, dt: float) -> Command:
+        """The command at t_k = k dt for k < n_steps, read-only. A function of the profile's
+        fields alone, so it is computed once a process for the runs that share it (a Monte
+        Carlo campaign's)."""
+        return _grid_command(type(self), self.model_dump_json(), n_steps, dt)
+
+
+@functools.lru_cache(maxsize=4)
+def _grid_command(kind: type[_Synthetic], fields: str, n_steps: int, dt: float) -> Command:
+    command = kind.model_validate_json(fields).command(np.arange(n_steps) * dt)
+    for table in command:
+        table.setflags(write=False)  # shared by the runs: none may change it
+    return command
 
 
 class SineComponent(StrictModel):

@@ -272,7 +272,10 @@ def simulate(
     servo_every = servo_period(rig, options.control_rate_Hz)
 
     p = plant_constants(rig)
-    command = profile.command(t) if profile is not None else None
+    command = None
+    if profile is not None:  # a synthetic profile's from its cache (the same values)
+        on_grid = getattr(profile, "command_on_grid", None)
+        command = on_grid(n_steps, dt) if on_grid is not None else profile.command(t)
     theta_cmd = np.zeros(n_steps)
     if mode == ACTUATOR_COUPLED and command is not None:
         theta_cmd = _sampled("profile command", command[0], n_steps)
