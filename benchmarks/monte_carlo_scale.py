@@ -18,6 +18,9 @@ process, so that its peak memory is its own. Measured:
   (collecting records, envelopes, results, pages) and of the workers, over the campaign;
 - ``stolen_cpu_pct``: the cores' time the hypervisor gave to other guests meanwhile
   (:mod:`benchmarks.machine`; a slow figure with much stolen is the machine's);
+  ``paired_slowdown``: before and after the campaign, how much slower a compute-bound loop
+  ran on both CPUs at once than alone (1.0: two cores; 2.0: two hardware threads of one
+  core, :func:`benchmarks.machine.paired_slowdown`);
 - ``per_run_ms``: each part's time summed over the runs' records and divided by N
   (simulate, judge, store, log, report: the run page); ``campaign_page_s``: rendering the
   campaign page once more from results.json; ``kept``: runs that kept their detail.
@@ -39,7 +42,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from benchmarks.machine import StolenCPU
+from benchmarks.machine import StolenCPU, paired_slowdown
 
 ROOT = Path(__file__).resolve().parent.parent
 PARTS = ("simulate_s", "judge_s", "store_s", "log_s", "report_s")
@@ -108,6 +111,7 @@ def measure_here(runs: int, out: Path) -> dict[str, Any]:
     path.write_text(campaign_text(runs))
     loaded = load_campaign(path)
     specs = expand(loaded)
+    paired_before = paired_slowdown()
     private = PrivateMemory()
     private.start()
     cpu_before = _cpu_s(resource.RUSAGE_SELF), _cpu_s(resource.RUSAGE_CHILDREN)
@@ -119,6 +123,7 @@ def measure_here(runs: int, out: Path) -> dict[str, Any]:
     workers_cpu = _cpu_s(resource.RUSAGE_CHILDREN) - cpu_before[1]
     private.stop.set()
     private.join()
+    paired = [paired_before, paired_slowdown()]
     campaign_rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # kB on Linux
     worker_rss = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
     os.sync()  # the bytes counted are on the disk
@@ -144,6 +149,7 @@ def measure_here(runs: int, out: Path) -> dict[str, Any]:
         "campaign_cpu_s": campaign_cpu,
         "workers_cpu_s": workers_cpu,
         "stolen_cpu_pct": stolen.pct,
+        "paired_slowdown": paired,
         "per_run_ms": {
             p: 1000 * sum(r["timing"].get(p, 0.0) for r in records) / runs for p in PARTS
         },
@@ -192,6 +198,9 @@ def print_table(results: list[dict[str, Any]]) -> None:
     row("  campaign process CPU [s]", [r["campaign_cpu_s"] for r in results], ".1f")
     row("  workers CPU [s]", [r["workers_cpu_s"] for r in results], ".1f")
     row("  CPU stolen by the host [%]", [r["stolen_cpu_pct"] or 0.0 for r in results], ".1f")
+    for when, i in (("before", 0), ("after", 1)):
+        values = [(r.get("paired_slowdown") or [None, None])[i] or 0.0 for r in results]
+        row(f"  both CPUs: slowdown {when}", values, ".2f")
     row("  campaign page render [s]", [r["campaign_page_s"] for r in results], ".2f")
     row("  campaign page [kB]", [r["campaign_page_bytes"] / 1e3 for r in results], ".0f")
 

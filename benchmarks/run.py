@@ -33,7 +33,9 @@ Writes ``bench/results.json`` and prints a table. Measured now:
   full HTML report, end to end, with the time split; the default keep policy keeps
   the detail (signals at 1 kHz, recording, page) of the failing, worst and sampled runs.
   Each campaign's ``stolen_cpu_pct`` is the cores' time the hypervisor gave to other
-  guests meanwhile (:mod:`benchmarks.machine`).
+  guests meanwhile, and ``paired_slowdown_before`` how much slower a compute-bound loop
+  ran on both CPUs at once than alone just before it (1.0: two cores; 2.0: two hardware
+  threads of one core; :mod:`benchmarks.machine`).
 - ``campaign_wall_s_by_runs``: the same campaign with 10, 100 and 1000 runs
   (wall time should grow linearly);
 - ``campaign_100``: a 100-run Monte Carlo of that case study on 2 workers,
@@ -60,7 +62,7 @@ from pathlib import Path
 
 import numpy as np
 
-from benchmarks.machine import StolenCPU
+from benchmarks.machine import StolenCPU, paired_slowdown
 from qualify.control import AdaptiveFuzzySlidingMode
 from qualify.rig import Rig
 from qualify.sim import simulate
@@ -159,6 +161,7 @@ def logged_campaign(count: int = 100) -> dict[str, float]:
         path = Path(tmp) / "bench.yaml"
         path.write_text(CAMPAIGN_100.replace("runs: 100", f"runs: {count}"))
         loaded = load_campaign(path)
+        paired = paired_slowdown()
         start = time.perf_counter()
         with StolenCPU() as stolen:
             run_campaign(loaded, expand(loaded), Path(tmp) / "out", jobs=2, progress=False)
@@ -181,6 +184,7 @@ def logged_campaign(count: int = 100) -> dict[str, float]:
         measured = {
             "wall_s": wall,
             "stolen_cpu_pct": stolen.pct,
+            "paired_slowdown_before": paired,
             **split,
             "log_over_simulate": split["log_s"] / split["simulate_s"],
             "recording_bytes_per_simulated_s": statistics.mean(sizes) / DURATION_S,
@@ -368,6 +372,9 @@ def main() -> None:
     print(f"{'1000-run campaign end to end [s]':<34} {campaign_1000['wall_s']:>12.1f}")
     if campaign_1000["stolen_cpu_pct"] is not None:
         print(f"{'  CPU stolen by the host [%]':<34} {campaign_1000['stolen_cpu_pct']:>12.1f}")
+    if campaign_1000["paired_slowdown_before"] is not None:
+        paired = campaign_1000["paired_slowdown_before"]
+        print(f"{'  both CPUs: slowdown before':<34} {paired:>12.2f}")
     for key in ("simulate_s", "store_s", "log_s"):
         print(f"{'  summed over runs: ' + key:<34} {campaign_1000[key]:>12.1f}")
     print(f"{'  report re-render [s]':<34} {campaign_1000['report_rerender_s']:>12.1f}")
