@@ -423,13 +423,13 @@ def _execute(
         "policy": keep.model_dump(mode="json"),
         "runs": {runs[i]["id"]: why for i, why in kept.items()},
     }
+    table = envelopes.table() if envelopes is not None else None  # once: its quantiles
     if envelopes is not None:
-        write_envelopes(folder / ENVELOPES_FILE, envelopes.table())
+        write_envelopes(folder / ENVELOPES_FILE, table)
         envelopes.save_state(folder / STATE_FILE)
     if recording.enabled:
         try:
             target = folder / f"{name}.rrd"
-            table = envelopes.table() if envelopes is not None else None
             write_envelope_recording(target, application_id(name), table)
             document["recording"] = {"file": target.name, **file_entry(target)}
         except (RuntimeError, OSError) as exc:  # the runs, results and report stand without it
