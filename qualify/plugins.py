@@ -10,6 +10,7 @@ that judged it. docs/extending.md has the recipes.
 
 from __future__ import annotations
 
+import hashlib
 import importlib
 import importlib.util
 import sys
@@ -92,3 +93,16 @@ def _execute(spec: str, load: Any) -> Any:
 def loaded_plugins() -> list[dict[str, Any]]:
     """The plug-ins loaded in this process, in the order they were loaded."""
     return [dict(entry) for entry in _LOADED.values()]
+
+
+def plugins_sha256() -> str:
+    """One SHA-256 of the loaded plug-ins' files, in no particular order ("" when none is
+    loaded). A run's record carries the digest of the plug-ins it was simulated with, so
+    ``--resume`` simulates again the runs of other plug-ins (an edited controller, friction
+    model or metric) instead of mixing their numbers."""
+    if not _LOADED:
+        return ""
+    digest = hashlib.sha256()
+    for sha256 in sorted(entry["sha256"] for entry in _LOADED.values()):
+        digest.update(sha256.encode())
+    return digest.hexdigest()

@@ -452,3 +452,44 @@ def test_an_output_needs_a_file_name_of_its_own() -> None:
         with pytest.raises(ValueError, match="output"):
             register_output(name, write)
     assert output_files() == ["junit.xml", "results.json"]
+
+
+def test_resume_simulates_again_the_runs_of_an_edited_plugin(tmp_path: Path) -> None:
+    """A run records the digest of the plug-ins it was simulated with; --resume keeps it
+    under the same plug-ins and simulates it again under edited ones. Each step is its own
+    process: a process loads a plug-in once, as a user's successive commands do."""
+    import hashlib
+    import json
+    import subprocess
+
+    plugin = tmp_path / "bias_metric.py"
+    plugin.write_text(_recipe_code("Recipe 3"))
+    campaign = tmp_path / "bias.yaml"
+    campaign.write_text(BIAS_CAMPAIGN)
+    out = tmp_path / "out"
+
+    def run(*extra: str) -> tuple[str, dict]:
+        argv = ["--plugin", str(plugin), "run", str(campaign), "--out", str(out), "--no-rerun"]
+        done = subprocess.run(
+            [str(Path(sys.executable).with_name("qualify")), *argv, *extra],
+            capture_output=True,
+            text=True,
+            cwd=tmp_path,
+        )
+        assert done.returncode == 0, done.stderr
+        (record,) = json.loads((out / "bias" / "results.json").read_text())["runs"]
+        return done.stdout, record
+
+    def digest() -> str:  # of the one plug-in loaded: its file's SHA-256, hashed
+        file_sha256 = hashlib.sha256(plugin.read_bytes()).hexdigest()
+        return hashlib.sha256(file_sha256.encode()).hexdigest()
+
+    _, record = run()
+    assert record["plugins_sha256"] == digest()
+    resumed, again = run("--resume")
+    assert "1 resumed" in resumed and again == record
+    plugin.write_text(plugin.read_text() + "\n# edited\n")
+    edited, rerun = run("--resume")
+    assert (
+        "resumed" not in edited and rerun["plugins_sha256"] == digest() != record["plugins_sha256"]
+    )

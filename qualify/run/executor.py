@@ -31,6 +31,7 @@ from qualify.errors import OutputError
 from qualify.evaluate.criteria import ERROR, FAIL, PASS, verdicts_hold
 from qualify.evaluate.statistics import campaign_verdict, criterion_statistics
 from qualify.io.files import file_entry, matches_entry, read_json
+from qualify.plugins import plugins_sha256
 from qualify.processes import worker_pool
 from qualify.rig import Rig
 from qualify.run.keep import (
@@ -121,11 +122,12 @@ def _write_failure(loaded: LoadedCampaign, folder: Path, exc: OSError) -> str:
 
 
 def _finished(
-    folder: Path, spec: RunSpec, recording: RecordingOptions, code: str
+    folder: Path, spec: RunSpec, recording: RecordingOptions, code: str, plugins: str
 ) -> dict[str, Any] | None:
     """The record of a run that need not run again: same inputs, simulated by the same
-    ``code`` (:func:`~qualify.sinks.results.code_sha256`), every file it lists intact (and
-    its recording, when it kept its detail)."""
+    ``code`` (:func:`~qualify.sinks.results.code_sha256`) with the same ``plugins``
+    (:func:`~qualify.plugins.plugins_sha256`), every file it lists intact (and its
+    recording, when it kept its detail)."""
     run_dir = folder / "runs" / spec.id
     try:
         record = read_json(run_dir / RESULT_FILE)
@@ -144,6 +146,8 @@ def _finished(
     ):
         return None
     if record.get("code_sha256") != code:  # other numbers: a campaign is of one code
+        return None
+    if record.get("plugins_sha256", "") != plugins:  # and of one set of plug-ins
         return None
     files = record.get("files")
     if not isinstance(files, dict) or not set(files) <= set(RUN_FILES):
@@ -327,17 +331,18 @@ def _execute(
     measured = [s.index for s in specs if s.data.get("measured")]  # judged on rig logs
     plan = planned_details(keep, loaded.campaign.seed, ids, rate, measured)
     code = code_sha256()  # before the workers start: forked ones inherit it
+    plugins = plugins_sha256()
     envelopes = None
     if keep.envelopes:
         sample = ranked_sample(loaded.campaign.seed, ids, keep.envelope_sample_runs, "envelopes")
         every = bin_size(rate, keep.envelope_rate_Hz)
-        envelopes = EnvelopeAccumulator(sample, every / rate, code)
+        envelopes = EnvelopeAccumulator(sample, every / rate, code + plugins)
         if resume:
             envelopes.load_state(folder / STATE_FILE, {s.index: s.inputs_sha256 for s in specs})
     records: dict[int, dict[str, Any]] = {}
     pending, missing = [], []  # missing: finished runs the saved envelopes do not hold
     for spec in specs:
-        done = _finished(folder, spec, recording, code) if resume else None
+        done = _finished(folder, spec, recording, code, plugins) if resume else None
         if done is None:
             if resume:  # what a damaged run or other code left must not be listed as its
                 shutil.rmtree(folder / "runs" / spec.id, ignore_errors=True)
@@ -384,6 +389,7 @@ def _execute(
                     "detail": asdict(details[s.index]),
                     "envelope_every": every,
                     "envelope_only": only,
+                    "plugins_sha256": plugins,
                 },
                 str(folder / "runs" / s.id),
             )

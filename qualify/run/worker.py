@@ -173,10 +173,15 @@ def judge(
 
 
 def record_header(spec: dict[str, Any]) -> dict[str, Any]:
-    """The fields every run record starts with: from its specification, and the SHA-256 of
-    the code that runs it (:func:`~qualify.sinks.results.code_sha256`)."""
+    """The fields every run record starts with: from its specification (with the digest of
+    the plug-ins it is simulated with, :func:`~qualify.plugins.plugins_sha256`, when the
+    specification has it), and the SHA-256 of the code that runs it
+    (:func:`~qualify.sinks.results.code_sha256`)."""
     keys = ("id", "index", "seed", "parameters", "inputs_sha256", "criteria_sha256")
-    return {**{key: spec[key] for key in keys}, "code_sha256": code_sha256()}
+    header = {key: spec[key] for key in keys}
+    if "plugins_sha256" in spec:  # a run's specification from a campaign (not a re-judging)
+        header["plugins_sha256"] = spec["plugins_sha256"]
+    return {**header, "code_sha256": code_sha256()}
 
 
 def error_record(spec: dict[str, Any], error: str) -> dict[str, Any]:
