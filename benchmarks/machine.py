@@ -13,6 +13,7 @@
 from __future__ import annotations
 
 import os
+import select
 import time
 from pathlib import Path
 
@@ -79,8 +80,8 @@ def _best_s(loop, repeats: int = 3) -> float:
 
 
 def paired_slowdown() -> float | None:
-    """How many times longer a compute-bound loop takes when CPUs 0 and 1 both run it than on
-    CPU 0 alone (1.0: two cores; up to 2.0: two hardware threads of one core). None on a
+    """How many times longer a compute-bound loop takes on CPU 0 while CPU 1 runs it too than
+    on CPU 0 alone (1.0: two cores; up to 2.0: two hardware threads of one core). None on a
     machine without two CPUs to pin to. Takes about 2 s."""
     if not hasattr(os, "sched_setaffinity") or len(os.sched_getaffinity(0)) < 2:
         return None
@@ -90,19 +91,22 @@ def paired_slowdown() -> float | None:
     try:
         os.sched_setaffinity(0, {cpus[0]})
         alone = _best_s(loop)
-        read, write = os.pipe()
+        started, done = os.pipe(), os.pipe()
         child = os.fork()
-        if child == 0:  # the loop on the other CPU meanwhile, then out
+        if child == 0:  # the loop on the other CPU, in short pieces, until told to stop
             try:
                 os.sched_setaffinity(0, {cpus[1]})
-                os.write(write, repr(_best_s(loop)).encode())
+                os.write(started[1], b"1")
+                while not select.select([done[0]], [], [], 0)[0]:
+                    loop(LOOP_STEPS // 20, 1.0)
             finally:
                 os._exit(0)
-        os.close(write)
-        together = _best_s(loop)
-        other = float(os.read(read, 64).decode())
-        os.close(read)
+        os.read(started[0], 1)
+        together = _best_s(loop)  # every repeat while the other CPU is busy
+        os.write(done[1], b"1")
         os.waitpid(child, 0)
+        for end in (*started, *done):
+            os.close(end)
     finally:
         os.sched_setaffinity(0, mask)
-    return (together + other) / 2 / alone
+    return together / alone

@@ -123,9 +123,9 @@ def measure_here(runs: int, out: Path) -> dict[str, Any]:
     workers_cpu = _cpu_s(resource.RUSAGE_CHILDREN) - cpu_before[1]
     private.stop.set()
     private.join()
-    paired = [paired_before, paired_slowdown()]
     campaign_rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # kB on Linux
     worker_rss = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
+    paired = [paired_before, paired_slowdown()]  # after: its child has this process's size
     os.sync()  # the bytes counted are on the disk
     allocated, apparent = _disk(outcome.folder)
     document = json.loads((outcome.folder / "results.json").read_text())

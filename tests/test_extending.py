@@ -467,11 +467,12 @@ def test_resume_simulates_again_the_runs_of_an_edited_plugin(tmp_path: Path) -> 
     campaign = tmp_path / "bias.yaml"
     campaign.write_text(BIAS_CAMPAIGN)
     out = tmp_path / "out"
+    qualify = str(Path(sys.executable).with_name("qualify"))
 
     def run(*extra: str) -> tuple[str, dict]:
         argv = ["--plugin", str(plugin), "run", str(campaign), "--out", str(out), "--no-rerun"]
         done = subprocess.run(
-            [str(Path(sys.executable).with_name("qualify")), *argv, *extra],
+            [qualify, *argv, *extra],
             capture_output=True,
             text=True,
             cwd=tmp_path,
@@ -490,6 +491,13 @@ def test_resume_simulates_again_the_runs_of_an_edited_plugin(tmp_path: Path) -> 
     assert "1 resumed" in resumed and again == record
     plugin.write_text(plugin.read_text() + "\n# edited\n")
     edited, rerun = run("--resume")
-    assert (
-        "resumed" not in edited and rerun["plugins_sha256"] == digest() != record["plugins_sha256"]
-    )
+    assert "resumed" not in edited
+    assert rerun["plugins_sha256"] == digest() != record["plugins_sha256"]
+    # judged under another version, the runs' values are of it: resume keeps them under it
+    plugin.write_text(plugin.read_text() + "\n# edited again\n")
+    judge = [qualify, "--plugin", str(plugin), "judge", str(out / "bias"), "--jobs", "1"]
+    assert subprocess.run(judge, capture_output=True, cwd=tmp_path).returncode == 0
+    (judged,) = json.loads((out / "bias" / "results.json").read_text())["runs"]
+    assert judged["plugins_sha256"] == digest() != rerun["plugins_sha256"]
+    kept, _ = run("--resume")
+    assert "1 resumed" in kept

@@ -253,3 +253,41 @@ def test_the_recording_and_the_page_show_the_flight_conditions_a_run_has(
     # qualify report renders the page again from the stored files: the same charts
     assert main(["report", str(campaign_folder)]) == 0
     assert "Flight: dynamic pressure" in (runs / "log-aero" / "index.html").read_text()
+
+
+ONE_HINGE_RUN = """\
+campaign: {name: flight}
+simulation: {duration_s: 0.1}
+actuator: coupled
+profiles: {sine: {type: sine, amplitude_deg: 3, frequency_Hz: 2}}
+loads: {aero: {type: hinge_moment, angle_source: measured}}
+controllers: {pid: {type: pid_ff}}
+criteria: [{id: TT-1, metric: torque_max_Nm, limit: 50 Nm}]
+"""
+
+
+def test_a_run_that_fails_after_its_simulation_still_shows_its_flight_conditions(
+    tmp_path: Path, monkeypatch
+) -> None:
+    # an unexpected failure between the simulation and the run's files (here in its frequency
+    # response): the run ends in error, keeps its detail, and its page charts the hinge load's
+    # flight conditions as a completed run's does
+    import importlib
+
+    worker = importlib.import_module("qualify.run.worker")
+
+    def fails(*_):
+        raise RuntimeError("after the simulation")
+
+    charted = {}
+    monkeypatch.setattr(worker, "frequency_response", fails)
+    monkeypatch.setattr(
+        worker, "render_run_page", lambda root, name, record, table: charted.update(t=table)
+    )
+    (tmp_path / "flight.yaml").write_text(ONE_HINGE_RUN)
+    argv = ["run", str(tmp_path / "flight.yaml"), "--out", str(tmp_path / "out"), "--jobs", "1"]
+    assert main([*argv, "--no-rerun"]) != 0
+    (run,) = json.loads((tmp_path / "out" / "flight" / "results.json").read_text())["runs"]
+    assert run["verdict"] == "error" and "after the simulation" in run["error"]
+    table = charted["t"]
+    assert np.allclose(table["mach"], table["mach"].iloc[0]) and table["mach"].iloc[0] > 0

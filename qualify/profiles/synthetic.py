@@ -7,7 +7,6 @@ conditions (:class:`ConstantFlight`) for the aerodynamic load calculator.
 
 from __future__ import annotations
 
-import functools
 import itertools
 import math
 from collections.abc import Callable
@@ -90,17 +89,22 @@ class _Synthetic(StrictModel):
 
     def command_on_grid(self, n_steps: int, dt: float) -> Command:
         """The command at t_k = k dt for k < n_steps, read-only. A function of the profile's
-        fields alone, so it is computed once a process for the runs that share it (a Monte
-        Carlo campaign's)."""
-        return _grid_command(type(self), self.model_dump_json(), n_steps, dt)
+        kind and fields alone, so it is computed once a process for the runs that share it
+        (a Monte Carlo campaign's); the last :data:`GRID_COMMANDS_KEPT` are kept."""
+        key = (type(self), self.model_dump_json(), n_steps, dt)
+        command = _GRID_COMMANDS.pop(key, None)
+        if command is None:
+            command = self.command(np.arange(n_steps) * dt)
+            for table in command:
+                table.setflags(write=False)  # shared by the runs: none may change it
+        _GRID_COMMANDS[key] = command  # the most recent last
+        while len(_GRID_COMMANDS) > GRID_COMMANDS_KEPT:
+            del _GRID_COMMANDS[next(iter(_GRID_COMMANDS))]
+        return command
 
 
-@functools.lru_cache(maxsize=4)
-def _grid_command(kind: type[_Synthetic], fields: str, n_steps: int, dt: float) -> Command:
-    command = kind.model_validate_json(fields).command(np.arange(n_steps) * dt)
-    for table in command:
-        table.setflags(write=False)  # shared by the runs: none may change it
-    return command
+GRID_COMMANDS_KEPT = 4  # 2.4 MB each for 10 s at 10 kHz
+_GRID_COMMANDS: dict[tuple, Command] = {}
 
 
 class SineComponent(StrictModel):

@@ -35,7 +35,7 @@ from qualify.control import OpenLoop
 from qualify.errors import OutputError
 from qualify.evaluate.criteria import frequency_response, worst_verdict
 from qualify.io.files import verified_run_file, write_json
-from qualify.plugins import loaded_plugins
+from qualify.plugins import loaded_plugins, plugins_sha256
 from qualify.processes import map_in_workers
 from qualify.run.executor import campaign_document, configuration_of, warm_up
 from qualify.run.keep import FULL, kept_runs
@@ -260,8 +260,10 @@ def _judge_locked(folder: Path, campaign_file: Path | None, jobs: int) -> Judgem
             if before.get(c["id"]) != c["verdict"]
         ]
     date = now_utc()
+    plugins = plugins_sha256()
     for record in runs:
         record["judged_utc"] = date
+        record["plugins_sha256"] = plugins  # its values are now of the judging plug-ins
         write_json(folder / "runs" / record["id"] / RESULT_FILE, record, durable=False)
     provenance = dict(previous["provenance"])
     provenance.update(

@@ -215,6 +215,7 @@ def execute_run(
     start = time.perf_counter()
     timing: dict[str, float] = {}
     signals = None
+    scenario = None
     flight: dict[str, np.ndarray] | None = None
     extra: dict[str, np.ndarray] = {}
     model: pd.DataFrame | None = None  # a measured run's model check
@@ -263,12 +264,7 @@ def execute_run(
         if spec.get("envelope_every") and enveloped(data):
             bins = contribution(signals, spec["envelope_every"])
         if flight is None and (full or detail.summary_every is not None):  # for what is stored
-            flight = flight_series(
-                scenario.profile,
-                scenario.load,
-                signals.time_s.to_numpy(),
-                signals.theta_a_meas_rad.to_numpy(),
-            )
+            flight = _flight(scenario, signals)
         if full:
             stored_every = _store_full(directory, data, spec, campaign, signals, baseline, flight)
             if extra:
@@ -300,6 +296,11 @@ def execute_run(
         record.update(error_record(spec, f"{type(exc).__name__}: {exc} {where}"))
     full = detail.keeps(record["verdict"])
     record["detail"] = FULL if full else SUMMARY
+    if full and flight is None and signals is not None:  # it failed after its simulation
+        try:  # its recording and page show the flight conditions, as a completed run's do
+            flight = _flight(scenario, signals)
+        except Exception:  # the run's error stands; they go without them
+            flight = None
     if full and recording is not None and recording.enabled:
         logged = time.perf_counter()
         try:
@@ -341,6 +342,16 @@ def execute_run(
     if bins is not None:
         record["_envelope"] = bins
     return record
+
+
+def _flight(scenario: Scenario, signals: pd.DataFrame) -> dict[str, np.ndarray]:
+    """A simulated run's flight-condition columns (:func:`flight_series`)."""
+    return flight_series(
+        scenario.profile,
+        scenario.load,
+        signals.time_s.to_numpy(),
+        signals.theta_a_meas_rad.to_numpy(),
+    )
 
 
 def envelope_only(spec: dict[str, Any]) -> dict[str, Any]:

@@ -31,7 +31,7 @@ def _as_if_simulated_by_other_code(folder: Path, runs: int | None = None) -> Non
     (folder / "results.json").write_text(json.dumps(document))
 
 
-def test_runs_of_other_code_judged_on_their_stored_signals(tmp_path: Path) -> None:
+def test_runs_of_other_code_judged_on_their_stored_signals(tmp_path: Path, monkeypatch) -> None:
     campaign = tmp_path / "full.yaml"
     campaign.write_text(FULL_RATE)  # stored at the control rate; one run errors
     main(["run", str(campaign), "--out", str(tmp_path / "out"), "--jobs", "1", "--no-rerun"])
@@ -39,13 +39,17 @@ def test_runs_of_other_code_judged_on_their_stored_signals(tmp_path: Path) -> No
     before = _results(folder)
     assert {r["code_sha256"] for r in before["runs"]} == {code_sha256()}
     assert before["provenance"]["code_sha256"] == code_sha256()
+    assert {r["plugins_sha256"] for r in before["runs"]} == {""}  # run without plug-ins
     _as_if_simulated_by_other_code(folder)
 
+    judging = "1" * 64  # judged as with a plug-in loaded: the values are of its metrics
+    monkeypatch.setattr("qualify.run.judge.plugins_sha256", lambda: judging)
     judgement = judge_folder(folder, jobs=1)
     assert judgement.resimulated == 0
     after = _results(folder)
     assert [r["criteria"] for r in after["runs"]] == [r["criteria"] for r in before["runs"]]
     assert {r["code_sha256"] for r in after["runs"]} == {OTHER}  # the code that simulated it
+    assert {r["plugins_sha256"] for r in after["runs"]} == {judging}  # those that judged it
     assert after["provenance"]["code_sha256"] == code_sha256()  # the code that judged it
     assert after["provenance"]["simulated_under"]["code_sha256"] == OTHER
     assert after["provenance"]["judgements"][-1]["code_sha256"] == code_sha256()
