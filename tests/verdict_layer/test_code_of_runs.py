@@ -9,6 +9,7 @@ from pathlib import Path
 import pytest
 
 from qualify.cli import main
+from qualify.plugins import plugins_sha256
 from qualify.run.judge import judge_folder
 from qualify.sinks.results import code_sha256
 from tests.campaign_files import write_small
@@ -39,7 +40,8 @@ def test_runs_of_other_code_judged_on_their_stored_signals(tmp_path: Path, monke
     before = _results(folder)
     assert {r["code_sha256"] for r in before["runs"]} == {code_sha256()}
     assert before["provenance"]["code_sha256"] == code_sha256()
-    assert {r["plugins_sha256"] for r in before["runs"]} == {""}  # run without plug-ins
+    # the plug-ins loaded in this process (by earlier tests, or none) simulated the runs
+    assert {r["plugins_sha256"] for r in before["runs"]} == {plugins_sha256()}
     _as_if_simulated_by_other_code(folder)
 
     judging = "1" * 64  # judged as with a plug-in loaded: the values are of its metrics
