@@ -43,12 +43,16 @@ def _imported(source: str) -> set[str]:
     return modules | parents
 
 
+def package_sources(root: Path) -> list[Path]:
+    """The Python modules under ``root``, in path order: its ``.py`` files but the hidden
+    ones (an editor's lock or backup, ``.#name.py``, is not a module)."""
+    return sorted(path for path in root.rglob("*.py") if not path.name.startswith("."))
+
+
 def compiled_sources(package: Path = _PACKAGE) -> list[Path]:
     """The sources compiled code can depend on: modules using numba and what they import."""
     files = {}
-    for path in package.rglob("*.py"):
-        if path.name.startswith("."):  # an editor's lock or backup, not a module
-            continue
+    for path in package_sources(package):
         parts = path.relative_to(package.parent).with_suffix("").parts
         files[".".join(parts[:-1] if parts[-1] == "__init__" else parts)] = path
     texts = {path: path.read_text() for path in files.values()}

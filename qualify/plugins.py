@@ -96,10 +96,11 @@ def loaded_plugins() -> list[dict[str, Any]]:
 
 
 def plugins_sha256() -> str:
-    """One SHA-256 of the loaded plug-ins' files, in no particular order ("" when none is
-    loaded). A run's record carries the digest of the plug-ins it was simulated with, so
-    ``--resume`` simulates again the runs of other plug-ins (an edited controller, friction
-    model or metric) instead of mixing their numbers."""
+    """One SHA-256 of the loaded plug-ins' files, whatever order they were loaded in (""
+    when none is loaded). A run's record carries the digest of the plug-ins its values came
+    from (those it was simulated with, or those of the ``qualify judge`` that re-judged it),
+    so ``--resume`` simulates again the runs of other plug-ins (an edited controller,
+    friction model or metric) instead of mixing their numbers."""
     if not _LOADED:
         return ""
     digest = hashlib.sha256()

@@ -52,11 +52,12 @@ def sources_sha256(root: Path) -> str:
     """SHA-256 of the Python sources under ``root`` (each file's path, size and bytes, in
     path order; hidden files left out) and of the versions of Python and of the numerical
     libraries."""
+    from qualify._compile_cache import package_sources  # imports numba: only when hashing
+
     digest = hashlib.sha256(f"python {platform.python_version()}\n".encode())
     for name in _NUMERIC_PACKAGES:
         digest.update(f"{name} {_version(name)}\n".encode())
-    sources = [p for p in root.rglob("*.py") if not p.name.startswith(".")]  # no editor locks
-    for path in sorted(sources):  # paths sort by their parts
+    for path in package_sources(root):
         source = path.read_bytes()
         digest.update(f"{path.relative_to(root).as_posix()} {len(source)}\n".encode())
         digest.update(source)
