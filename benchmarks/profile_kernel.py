@@ -13,11 +13,12 @@ import time
 
 from qualify.control import AdaptiveFuzzySlidingMode, OpenLoop, PidFeedforward, SlidingMode
 from qualify.rig import Rig
-from qualify.sim import Scenario, simulate
+from qualify.sim import Scenario, SimOptions, simulate
 from qualify.studies.case_study import case_study_scenario
 
 REPEATS = 7
 STEPS = 100_000  # 10 s at 10 kHz
+TRACKING = SimOptions(signals="tracking")  # what a run that keeps no detail records
 
 
 def main() -> None:
@@ -41,15 +42,16 @@ def main() -> None:
         ("coupled, PID + feedforward", Rig(), PidFeedforward(), case),
         ("coupled, SMC", Rig(), SlidingMode(), case),
         ("coupled, AFSMC", Rig(), AdaptiveFuzzySlidingMode(), case),
+        ("coupled, AFSMC, tracking signals", Rig(), AdaptiveFuzzySlidingMode(), case, TRACKING),
     ]
     print(f"{'configuration':<34} {'kernel ms':>10} {'ns/step':>8} {'total ms':>9}")
-    for label, rig, controller, scenario in configurations:
-        simulate(rig, controller, scenario)
+    for label, rig, controller, scenario, *options in configurations:
+        simulate(rig, controller, scenario, *options)
         kernel_times.clear()
         totals = []
         for _ in range(REPEATS):
             start = time.perf_counter()
-            simulate(rig, controller, scenario)
+            simulate(rig, controller, scenario, *options)
             totals.append(time.perf_counter() - start)
         kernel, total = min(kernel_times), min(totals)
         per_step = 1e9 * kernel / STEPS

@@ -12,7 +12,9 @@ Writes ``bench/results.json`` and prints a table. Measured now:
   LuGre friction on, the AFSMC at 10 kHz, 10 Nm/deg load) on the realistic rig
   with its measurement chain, median of the runs timed over a few seconds;
   ``measurement_chain_cost_ratio``: its wall time over the same run with ideal
-  sensing (``Rig.ideal()``), timed in the same process.
+  sensing (``Rig.ideal()``), timed in the same process; ``tracking_signals_cost_ratio``:
+  the same run recording the tracking signals alone (what a run that keeps no detail
+  records, ``SimOptions.signals``) over it recording every signal.
 - ``report_1000``: the HTML report of a 1000-run campaign (1 s runs, no
   logging): render time per run on 2 workers, size of the campaign's
   index.html, and its load time in headless Chromium when available.
@@ -65,7 +67,7 @@ import numpy as np
 from benchmarks.machine import StolenCPU, paired_slowdown
 from qualify.control import AdaptiveFuzzySlidingMode
 from qualify.rig import Rig
-from qualify.sim import simulate
+from qualify.sim import SimOptions, simulate
 from qualify.studies.case_study import case_study_scenario
 
 OUT = Path("bench/results.json")
@@ -112,7 +114,7 @@ def cli_start_s(repeats: int = 5) -> dict[str, float]:
     return best
 
 
-def single_run_wall_s(rig: Rig | None = None) -> list[float]:
+def single_run_wall_s(rig: Rig | None = None, options: SimOptions | None = None) -> list[float]:
     """Wall times of full coupled 10 s runs for SINGLE_RUN_WINDOW_S, after one not counted
     (the first 10 s run in a process takes 50-60 ms instead of 31-35: its 18 MB signal
     table's first touch and huge pages; ``cold_start_s`` measures a first run).
@@ -124,12 +126,12 @@ def single_run_wall_s(rig: Rig | None = None) -> list[float]:
     scenario = case_study_scenario()
     controller = AdaptiveFuzzySlidingMode()
     rig = rig or Rig()
-    simulate(rig, controller, scenario)
+    simulate(rig, controller, scenario, options)
     times: list[float] = []
     window_start = time.perf_counter()
     while time.perf_counter() - window_start < SINGLE_RUN_WINDOW_S:
         start = time.perf_counter()
-        simulate(rig, controller, scenario)
+        simulate(rig, controller, scenario, options)
         times.append(time.perf_counter() - start)
     return times
 
@@ -312,6 +314,7 @@ def main() -> None:
     walls = single_run_wall_s()
     median = statistics.median(walls)
     ideal_median = statistics.median(single_run_wall_s(Rig.ideal()))
+    tracking_median = statistics.median(single_run_wall_s(options=SimOptions(signals="tracking")))
     campaign_10 = logged_campaign(10)
     campaign = logged_campaign()
     campaign_1000 = logged_campaign(1000)
@@ -334,6 +337,8 @@ def main() -> None:
         "single_run_wall_s_all": walls,
         "single_run_ideal_sensing_wall_s": ideal_median,
         "measurement_chain_cost_ratio": median / ideal_median,
+        "single_run_tracking_signals_wall_s": tracking_median,
+        "tracking_signals_cost_ratio": tracking_median / median,
         "cli_start_s": cli,
         "cold_start_s": cold,
         "campaign_100": campaign,
@@ -360,6 +365,8 @@ def main() -> None:
     print(f"{'  runs timed; fastest, slowest [s]':<34} {len(walls):>5} {spread}")
     chain = results["measurement_chain_cost_ratio"]
     print(f"{'  against ideal sensing (x time)':<34} {chain:>12.3f}")
+    tracked = results["tracking_signals_cost_ratio"]
+    print(f"{'  tracking signals alone (x time)':<34} {tracked:>12.3f}")
     print(f"{'cold start + one run, cached [s]':<34} {cold:>12.3f}")
     for name, args in CLI_COMMANDS.items():
         print(f"{'qualify ' + ' '.join(args[:1]) + ' [s]':<34} {cli[name]:>12.3f}")

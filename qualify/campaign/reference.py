@@ -159,10 +159,14 @@ same set; `results.json` says which runs kept their detail and why
 policy (`kept.policy`). The worst runs are known only when every run has
 finished: a passing run that turns out to be one of them runs again with its
 detail (the same numbers: a run is deterministic), at most `worst` runs per
-criterion. `qualify judge` judges every run: a run that kept no signals is
-simulated again to be judged, and `judge` says how many were; a run that the
-policy keeps under the new criteria but that has no stored detail is named,
-and `qualify run --resume` stores it.
+criterion. A run that keeps no detail unless it fails, stores no signals
+and is judged only by criteria on the tracking signals (torque and position
+tracking, double-ten, surplus torque, step response, controller effort)
+records those signals alone, a loop about a tenth faster; if it fails it
+runs again with every signal, for its detail. `qualify judge` judges every
+run: a run that kept no signals is simulated again to be judged, and `judge`
+says how many were; a run that the policy keeps under the new criteria but
+that has no stored detail is named, and `qualify run --resume` stores it.
 
     keep: {all_up_to: 0, worst: 3, sample: 20, others_rate_Hz: 10}
 """

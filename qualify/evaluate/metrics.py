@@ -159,13 +159,16 @@ Compute = Callable[[pd.DataFrame, RunContext], MetricValue]
 
 @dataclass(frozen=True)
 class Metric:
-    """A named metric: unit, sense of its limit, meaning, computation."""
+    """A named metric: unit, sense of its limit, meaning, computation, and the signal columns
+    it reads (``columns``: those of both readings where it depends on the reading; None: it
+    may read any, so a run judged by it records every signal)."""
 
     name: str
     unit: str
     sense: Literal["max", "min"]
     description: str
     compute: Compute = field(repr=False)
+    columns: tuple[str, ...] | None = None
 
 
 def _torque(w: pd.DataFrame, ctx: RunContext) -> TrackingError:
@@ -312,6 +315,10 @@ def _baseline_excess(w: pd.DataFrame, ctx: RunContext) -> MetricValue:
     return ctx.band.excess(w)
 
 
+# the columns the metrics read (the window's time always): torque and angle in both readings
+_TORQUE = ("time_s", "torque_ref_Nm", *(r["torque"] for r in READINGS.values()))
+_ANGLE = ("time_s", "theta_cmd_rad", *(r["angle"] for r in READINGS.values()))
+
 # the units of the signals a baseline criterion compares (a signal's name ends in its unit)
 BASELINE_UNITS = ("Nm", "rad", "rad_s", "rad_s2", "A", "V")
 
@@ -324,6 +331,7 @@ METRICS: dict[str, Metric] = {
             "max",
             "RMS of T_L - T_r",
             lambda w, c: MetricValue(_torque(w, c).rms),
+            columns=_TORQUE,
         ),
         Metric(
             "torque_max_Nm",
@@ -331,6 +339,7 @@ METRICS: dict[str, Metric] = {
             "max",
             "largest |T_L - T_r|",
             _surplus_peak,
+            columns=_TORQUE,
         ),
         Metric(
             "torque_rms_pct",
@@ -338,6 +347,7 @@ METRICS: dict[str, Metric] = {
             "max",
             "RMS of T_L - T_r in % of the peak |T_r|",
             _torque_rms_pct,
+            columns=_TORQUE,
         ),
         Metric(
             "torque_max_pct",
@@ -345,6 +355,7 @@ METRICS: dict[str, Metric] = {
             "max",
             "largest |T_L - T_r| in % of the peak |T_r|",
             _torque_max_pct,
+            columns=_TORQUE,
         ),
         Metric(
             "position_rms_deg",
@@ -352,6 +363,7 @@ METRICS: dict[str, Metric] = {
             "max",
             "RMS of theta_a - theta_cmd",
             lambda w, c: MetricValue(math.degrees(_position(w, c).rms)),
+            columns=_ANGLE,
         ),
         Metric(
             "position_max_deg",
@@ -359,6 +371,7 @@ METRICS: dict[str, Metric] = {
             "max",
             "largest |theta_a - theta_cmd|",
             _position_max_deg,
+            columns=_ANGLE,
         ),
         Metric(
             "double_ten_gain_error_pct",
@@ -366,6 +379,7 @@ METRICS: dict[str, Metric] = {
             "max",
             "| |T_L/T_r| - 1 | at the torque reference's frequency",
             lambda w, c: MetricValue(100.0 * abs(abs(torque_response(w, c)) - 1.0)),
+            columns=_TORQUE,
         ),
         Metric(
             "double_ten_phase_lag_deg",
@@ -374,6 +388,7 @@ METRICS: dict[str, Metric] = {
             "phase of T_L against T_r at the reference's frequency, lag or lead (its size: "
             "double-ten bounds both)",
             lambda w, c: MetricValue(abs(math.degrees(np.angle(torque_response(w, c))))),
+            columns=_TORQUE,
         ),
         Metric(
             "rig_gain_error_pct",
@@ -381,6 +396,7 @@ METRICS: dict[str, Metric] = {
             "max",
             "|T_L/u| against the analytic locked-rig transfer function, in %",
             lambda w, c: MetricValue(100.0 * abs(abs(_rig_response_ratio(w, c)) - 1.0)),
+            columns=(*_TORQUE, "u_applied_V"),
         ),
         Metric(
             "rig_phase_error_deg",
@@ -388,6 +404,7 @@ METRICS: dict[str, Metric] = {
             "max",
             "phase of T_L/u against the analytic locked-rig transfer function",
             lambda w, c: MetricValue(abs(math.degrees(np.angle(_rig_response_ratio(w, c))))),
+            columns=(*_TORQUE, "u_applied_V"),
         ),
         Metric(
             "surplus_peak_Nm",
@@ -396,6 +413,7 @@ METRICS: dict[str, Metric] = {
             "largest |T_L - T_r| (surplus torque): torque_max_Nm's value, named for "
             "surplus-torque campaigns",
             _surplus_peak,
+            columns=_TORQUE,
         ),
         Metric(
             "surplus_suppression_pct",
@@ -403,17 +421,31 @@ METRICS: dict[str, Metric] = {
             "min",
             "1 - surplus peak / the uncompensated loading motor's, in %",
             _suppression,
+            columns=_TORQUE,
         ),
         Metric(
-            "step_overshoot_pct", "%", "max", "actuator overshoot of a step command", _overshoot
+            "step_overshoot_pct",
+            "%",
+            "max",
+            "actuator overshoot of a step command",
+            _overshoot,
+            columns=_ANGLE,
         ),
-        Metric("settling_time_s", "s", "max", "time to stay within 2 % of the step", _settling),
+        Metric(
+            "settling_time_s",
+            "s",
+            "max",
+            "time to stay within 2 % of the step",
+            _settling,
+            columns=_ANGLE,
+        ),
         Metric(
             "control_effort_rms_V",
             "V",
             "max",
             "RMS of the controller output u",
             lambda w, c: MetricValue(_rms(w.u_V.to_numpy())),
+            columns=("time_s", "u_V"),
         ),
         Metric(
             "saturation_time_pct",
@@ -421,6 +453,7 @@ METRICS: dict[str, Metric] = {
             "max",
             "share of the window with the drive's voltage at its limit",
             _saturation,
+            columns=("time_s", "v_q_V"),
         ),
         Metric(
             "voltage_limit_time_pct",
@@ -428,6 +461,7 @@ METRICS: dict[str, Metric] = {
             "max",
             "share of the window in which the amplifier's voltage limit clips its command",
             _voltage_limit_time,
+            columns=("time_s", "voltage_limited"),
         ),
         Metric(
             "current_limit_time_pct",
@@ -435,6 +469,7 @@ METRICS: dict[str, Metric] = {
             "max",
             "share of the window in which the drive's current limit clips its command",
             _current_limit_time,
+            columns=("time_s", "current_limited"),
         ),
         Metric(
             "current_rms_A",
@@ -442,6 +477,7 @@ METRICS: dict[str, Metric] = {
             "max",
             "RMS of the loading motor's q-axis current",
             lambda w, c: MetricValue(_rms(w.i_q_A.to_numpy())),
+            columns=("time_s", "i_q_A"),
         ),
         Metric(
             "copper_loss_W",
@@ -449,6 +485,7 @@ METRICS: dict[str, Metric] = {
             "max",
             "mean copper loss R (i_q^2 + i_d^2) of the loading motor",
             _copper_loss,
+            columns=("time_s", "i_q_A", "i_d_A"),
         ),
         Metric(
             "thermal_use_pct",
@@ -457,6 +494,7 @@ METRICS: dict[str, Metric] = {
             "peak of the drive's I^2 t state in % of its continuous rating squared "
             "(100: the limit folds back to the continuous current)",
             _thermal_use,
+            columns=("time_s", "i2t_rms_A"),
         ),
     ]
     + [
@@ -480,7 +518,8 @@ class MetricError(ValueError):
 def register_metric(metric: Metric) -> Metric:
     """Add ``metric`` (a plug-in's) to :data:`METRICS`, so campaigns can name it: its name
     new and an identifier (unit last, like ``torque_bias_Nm``), its sense ``max`` or
-    ``min``, its unit one a campaign's limit can be written in (``qualify.units.UNITS``)."""
+    ``min``, its unit one a campaign's limit can be written in (``qualify.units.UNITS``),
+    its ``columns`` None or a tuple of signal names."""
     where = f"metric {metric.name!r}"
     if not re.fullmatch(r"[A-Za-z][A-Za-z0-9_]*", metric.name):
         raise MetricError(f"{where}: a name is letters, digits and _, from a letter")
@@ -492,5 +531,9 @@ def register_metric(metric: Metric) -> Metric:
         raise MetricError(f"{where}: unit {metric.unit!r}, expected one of {sorted(UNITS)}")
     if not callable(metric.compute):
         raise MetricError(f"{where}: compute is not a function of (window, context)")
+    if metric.columns is not None and not (
+        isinstance(metric.columns, tuple) and all(isinstance(c, str) for c in metric.columns)
+    ):
+        raise MetricError(f"{where}: columns {metric.columns!r}, expected a tuple of names or None")
     METRICS[metric.name] = metric
     return metric

@@ -47,6 +47,8 @@ from qualify.run.worker import (
     build,
     error_record,
     judge,
+    read_tracking_only,
+    tracking,
 )
 from qualify.sim import simulate
 from qualify.sinks.outputs import write_outputs
@@ -203,8 +205,12 @@ def rejudge_run(spec: dict[str, Any], run_dir: str, old: dict[str, Any]) -> tupl
         context = build(data)[4]
     else:
         rig, controller, scenario, options, context = build(data)
-        signals = simulate(rig, controller, scenario, options).signals
-        baseline = simulate(rig, OpenLoop(), scenario, options).signals if needs_baseline else None
+        recorded = tracking(options) if read_tracking_only(data["criteria"]) else options
+        signals = simulate(rig, controller, scenario, recorded).signals
+        if needs_baseline:  # its criterion reads the tracking signals alone
+            baseline = simulate(rig, OpenLoop(), scenario, tracking(options)).signals
+        else:
+            baseline = None
     criteria = judge(data, signals, baseline, context)
     verdict = worst_verdict([c["verdict"] for c in criteria])
     response = frequency_response(data["criteria"], signals, context)

@@ -31,7 +31,7 @@ from qualify.evaluate.criteria import (
     window,
     worst_verdict,
 )
-from qualify.evaluate.metrics import RunContext, surplus_peak_Nm
+from qualify.evaluate.metrics import METRICS, RunContext, surplus_peak_Nm
 from qualify.io.files import file_entry, write_json
 from qualify.loads.flight import flight_series, flight_sources
 from qualify.measured.report import MODEL_FILE, MODEL_OVERLAYS
@@ -46,6 +46,7 @@ from qualify.rig.analysis import (
 )
 from qualify.run.keep import FULL, SUMMARY, Detail
 from qualify.sim import Scenario, SimOptions, simulate
+from qualify.sim.signals import TRACKING_SIGNALS
 from qualify.sim.simulate import sine_torque_reference
 from qualify.sinks.envelopes import contribution, enveloped
 from qualify.sinks.layout import RECORDING_FILE
@@ -215,6 +216,7 @@ def execute_run(
     start = time.perf_counter()
     timing: dict[str, float] = {}
     signals = None
+    lean = False  # whether ``signals`` holds the tracking signals alone
     scenario = None
     flight: dict[str, np.ndarray] | None = None
     extra: dict[str, np.ndarray] = {}
@@ -244,7 +246,9 @@ def execute_run(
             record["measured"].update(measured)
             substeps = None
         else:
-            result = simulate(rig, controller, scenario, options)
+            lean = records_tracking_only(data, detail)
+            recorded = tracking(options) if lean else options
+            result = simulate(rig, controller, scenario, recorded)
             signals, substeps = result.signals, result.substeps
         if isinstance(scenario.profile, RecordedProfile):  # columns.extra, resampled
             extra = scenario.profile.extra(signals.time_s.to_numpy())
@@ -252,15 +256,20 @@ def execute_run(
         if not data.get("measured") and any(
             c["metric"] == "surplus_suppression_pct" for c in data["criteria"]
         ):
-            baseline = simulate(rig, OpenLoop(), scenario, options).signals
+            # what the criteria and the stored baseline read: the tracking signals
+            baseline = simulate(rig, OpenLoop(), scenario, tracking(options)).signals
         timing["simulate_s"] = time.perf_counter() - start
         judged = time.perf_counter()
         criteria = judge(data, signals, baseline, context)
         verdict = worst_verdict([c["verdict"] for c in criteria])
         response = frequency_response(data["criteria"], signals, context)
         timing["judge_s"] = time.perf_counter() - judged
-        stored = time.perf_counter()
         full = detail.keeps(verdict)
+        if full and lean:  # it did not pass: its detail is every signal, simulated again
+            again = time.perf_counter()
+            signals, lean = simulate(rig, controller, scenario, options).signals, False
+            timing["simulate_s"] += time.perf_counter() - again
+        stored = time.perf_counter()
         if spec.get("envelope_every") and enveloped(data):
             bins = contribution(signals, spec["envelope_every"])
         if flight is None and (full or detail.summary_every is not None):  # for what is stored
@@ -297,7 +306,9 @@ def execute_run(
     full = detail.keeps(record["verdict"])
     record["detail"] = FULL if full else SUMMARY
     if full and flight is None and signals is not None:  # it failed after its simulation
-        try:  # its recording and page show the flight conditions, as a completed run's do
+        try:  # its recording and page show every signal and the flight conditions
+            if lean:
+                signals = simulate(rig, controller, scenario, options).signals
             flight = _flight(scenario, signals)
         except Exception:  # the run's error stands; they go without them
             flight = None
@@ -354,13 +365,41 @@ def _flight(scenario: Scenario, signals: pd.DataFrame) -> dict[str, np.ndarray]:
     )
 
 
+def records_tracking_only(data: dict[str, Any], detail: Detail) -> bool:
+    """Whether a simulated run needs only the TRACKING_SIGNALS (a loop about a tenth faster):
+    it keeps no detail unless it fails (one that fails is simulated again with every signal:
+    the same numbers), stores no signals, and its criteria read no other
+    (:func:`read_tracking_only`)."""
+    if detail.full or detail.summary_every is not None:
+        return False
+    return read_tracking_only(data["criteria"])
+
+
+def read_tracking_only(criteria: list[dict[str, Any]]) -> bool:
+    """Whether these criteria read only the TRACKING_SIGNALS (their metrics' declared
+    columns; a baseline criterion may compare any signal)."""
+    for criterion in criteria:
+        columns = METRICS[criterion["metric"]].columns
+        if criterion.get("baseline") or columns is None or not set(columns) <= _TRACKED:
+            return False
+    return True
+
+
+_TRACKED = frozenset(TRACKING_SIGNALS)
+
+
+def tracking(options: SimOptions) -> SimOptions:
+    """``options`` recording the TRACKING_SIGNALS alone."""
+    return replace(options, signals="tracking")
+
+
 def envelope_only(spec: dict[str, Any]) -> dict[str, Any]:
     """A finished run's envelope bins, simulated again (deterministic: the same numbers) for a
     resumed campaign whose saved envelopes miss it; ``_envelope`` None if it cannot run."""
     out = {"index": spec["index"], "inputs_sha256": spec["inputs_sha256"], "envelope_only": True}
     try:
         rig, controller, scenario, options, _ = build(spec["data"])
-        signals = simulate(rig, controller, scenario, options).signals
+        signals = simulate(rig, controller, scenario, tracking(options)).signals
         out["_envelope"] = contribution(signals, spec["envelope_every"])
     except Exception:  # it ran once to a record; the envelopes go without it
         out["_envelope"] = None

@@ -35,6 +35,7 @@ import math
 from typing import NamedTuple
 
 import numpy as np
+from numba.extending import overload
 
 from qualify.control.dispatch import builtin_controller_step as torque_controller_step
 from qualify.control.interface import (
@@ -106,6 +107,14 @@ from qualify.sim.signals import (
     S_V_D,
     S_V_Q,
     S_VOLTAGE_LIMITED,
+    T_THETA_A,
+    T_THETA_A_MEAS,
+    T_THETA_CMD,
+    T_TIME,
+    T_TORQUE_LOAD,
+    T_TORQUE_MEAS,
+    T_TORQUE_REF,
+    T_U,
 )
 
 STATUS_OK = 0
@@ -120,12 +129,43 @@ _BOUNDED_STATES += ((X_IQ, MAX_CURRENT_A), (X_ID, MAX_CURRENT_A), (X_IA, MAX_CUR
 
 
 class LoopSettings(NamedTuple):
-    """How the loop runs: actuator mode, control period, RK4 substeps, servo divisor."""
+    """How the loop runs: actuator mode, control period, RK4 substeps, servo divisor, the
+    controller's diagnostics."""
 
     mode: int  # ACTUATOR_COUPLED, _LOCKED or _PRESCRIBED
     dt: float  # control period [s]
     n_sub: int  # RK4 substeps per control period
     servo_every: int  # control periods per servo sample
+    n_diagnostics: int  # the controller's diagnostics (its scratch at the workspace's start)
+
+
+class AllSignals(NamedTuple):
+    """The loop records every signal and the controller's diagnostics (``rows`` of them)."""
+
+    rows: int
+
+
+class TrackingSignals(NamedTuple):
+    """The loop records the TRACKING_SIGNALS alone (``rows``: N_TRACKING)."""
+
+    rows: int
+
+
+def records_all(recording: AllSignals | TrackingSignals) -> bool:
+    """Whether the loop records every signal (compiled code: a constant of its type)."""
+    return isinstance(recording, AllSignals)
+
+
+@overload(records_all)
+def _records_all(recording):
+    # The answer is the argument's type, so each recording has its own compiled loop with the
+    # other record stage gone: a branch on a value at run time cost 4 % of every step.
+    value = getattr(recording, "instance_class", None) is AllSignals
+
+    def implementation(recording):
+        return value
+
+    return implementation
 
 
 class LoopInputs(NamedTuple):
@@ -319,6 +359,29 @@ def record_stage(
 
 
 @jit
+def record_tracking_stage(
+    out: np.ndarray,
+    k: int,
+    dt: float,
+    meas: np.ndarray,
+    th_cmd: float,
+    th_a: float,
+    T_r: float,
+    torque_true: float,
+    u: float,
+) -> None:
+    """4. (without all signals) The row of the TRACKING_SIGNALS for t_k."""
+    out[T_TIME, k] = k * dt
+    out[T_THETA_CMD, k] = th_cmd
+    out[T_THETA_A, k] = th_a
+    out[T_THETA_A_MEAS, k] = meas[M_THETA_A]
+    out[T_TORQUE_REF, k] = T_r
+    out[T_TORQUE_LOAD, k] = torque_true
+    out[T_TORQUE_MEAS, k] = meas[M_TORQUE]
+    out[T_U, k] = u
+
+
+@jit
 def _rk4_substep(
     x, h, qa, qb, qc, v_a, mode, th0, w0, th1, w1, th2, w2, p, f, k1, k2, k3, k4, xs
 ) -> None:
@@ -422,6 +485,7 @@ def run_kernel(
     x: np.ndarray,
     out: np.ndarray,
     workspace: np.ndarray,
+    recording: AllSignals | TrackingSignals,
 ) -> tuple[int, int, int]:
     """Simulate ``out.shape[1]`` control periods; returns (status, step reached, state index).
 
@@ -430,7 +494,9 @@ def run_kernel(
     record); ``controller_state`` is the controller's state vector, advanced
     in place. ``out`` is (signals + controller diagnostics) x steps: row
     ``S_*`` holds that signal over time, the rows after ``N_SIGNALS`` the
-    diagnostics. ``x`` holds the initial state and is advanced in place.
+    diagnostics (``recording`` :class:`AllSignals`); with :class:`TrackingSignals`
+    it is N_TRACKING x steps, row ``T_*`` a tracking signal.
+    ``x`` holds the initial state and is advanced in place.
     ``workspace`` (:func:`kernel_workspace`) is the loop's scratch.
 
     Called from Python, which owns every array for the whole call: the loop
@@ -449,7 +515,7 @@ def run_kernel(
     out = borrowed(out)
     workspace = borrowed(workspace)
     n_steps = out.shape[1]
-    n_diag = out.shape[0] - N_SIGNALS
+    n_diag = settings.n_diagnostics
     delay = c.delay_samples
     diagnostics = workspace[:n_diag]
     at = n_diag
@@ -499,30 +565,33 @@ def run_kernel(
         if not lagging:
             amplifier = command
 
-        record_stage(
-            out,
-            k,
-            dt,
-            x,
-            p,
-            friction,
-            amplifier,
-            meas,
-            diagnostics,
-            th_cmd,
-            th_a,
-            w_a,
-            T_r,
-            torque_true,
-            i_a,
-            u,
-            u_applied,
-            v_a,
-            current_limit,
-            thermal,
-            current_limited,
-            voltage_limited,
-        )
+        if records_all(recording):
+            record_stage(
+                out,
+                k,
+                dt,
+                x,
+                p,
+                friction,
+                amplifier,
+                meas,
+                diagnostics,
+                th_cmd,
+                th_a,
+                w_a,
+                T_r,
+                torque_true,
+                i_a,
+                u,
+                u_applied,
+                v_a,
+                current_limit,
+                thermal,
+                current_limited,
+                voltage_limited,
+            )
+        else:
+            record_tracking_stage(out, k, dt, meas, th_cmd, th_a, T_r, torque_true, u)
 
         thermal += thermal_gain * (meas[M_I_Q] * meas[M_I_Q] - thermal)
         amplifier = integrate_stage(

@@ -79,3 +79,29 @@ FLIGHT_NAMES = tuple(name for name, _ in FLIGHT_SIGNALS)
     S_VOLTAGE_LIMITED,
 ) = range(len(SIGNALS))
 N_SIGNALS = len(SIGNALS)
+
+# The signals a run records when it needs no more (``SimOptions.signals = "tracking"``): what
+# the tracking criteria, the frequency response, the envelopes and the flight conditions
+# read. A run that keeps no detail and whose criteria read only these records them alone (a
+# loop about a tenth faster), in this order; its table has no other column.
+TRACKING_SIGNALS = (
+    "time_s",
+    "theta_cmd_rad",
+    "theta_a_rad",
+    "theta_a_meas_rad",
+    "torque_ref_Nm",
+    "torque_load_Nm",
+    "torque_meas_Nm",
+    "u_V",
+)
+(
+    T_TIME,
+    T_THETA_CMD,
+    T_THETA_A,
+    T_THETA_A_MEAS,
+    T_TORQUE_REF,
+    T_TORQUE_LOAD,
+    T_TORQUE_MEAS,
+    T_U,
+) = range(len(TRACKING_SIGNALS))
+N_TRACKING = len(TRACKING_SIGNALS)

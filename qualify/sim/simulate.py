@@ -10,6 +10,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from typing import Literal
 
 import numpy as np
 import pandas as pd
@@ -44,8 +45,10 @@ from qualify.sim.kernel import (
     STATUS_BAD_CONTROL,
     STATUS_OK,
     STATUS_OUT_OF_BOUNDS,
+    AllSignals,
     LoopInputs,
     LoopSettings,
+    TrackingSignals,
     kernel_for,
     kernel_workspace,
 )
@@ -56,7 +59,7 @@ from qualify.sim.measure import (
     NOISE_TORQUE,
 )
 from qualify.sim.noise import standard_normal_table
-from qualify.sim.signals import N_SIGNALS, SIGNAL_NAMES
+from qualify.sim.signals import SIGNAL_NAMES, TRACKING_SIGNALS
 
 # RK4 substep rule: h * (spectral radius of the linearised plant) <= this.
 # RK4's stability limit on the negative real axis is 2.785; 1.0 keeps the
@@ -82,11 +85,14 @@ def sine_torque_reference(
 
 @dataclass(frozen=True)
 class SimOptions:
-    """How to integrate: control rate, RK4 substeps per control period, noise seed."""
+    """How to integrate: control rate, RK4 substeps per control period, noise seed; and
+    what to record: every signal, or (``tracking``) only ``TRACKING_SIGNALS``, a loop
+    about a tenth faster for a run whose criteria read no other."""
 
     control_rate_Hz: float = 10_000.0
     substeps: int | None = None  # None: chosen from the plant's fastest mode
     seed: int = 0
+    signals: Literal["all", "tracking"] = "all"  # every signal, or TRACKING_SIGNALS alone
 
 
 @dataclass(frozen=True)
@@ -259,6 +265,8 @@ def simulate(
         raise ParameterError(
             f"options.control_rate_Hz: expected > 0, got {options.control_rate_Hz}"
         )
+    if options.signals not in ("all", "tracking"):
+        raise ParameterError(f"options.signals: expected all or tracking, got {options.signals!r}")
     dt = 1.0 / options.control_rate_Hz
     duration_s = scenario.duration_s
     if duration_s is None:
@@ -305,7 +313,12 @@ def simulate(
     x[X_THM] = th_a_start  # the rig starts at rest with the shaft untwisted
     stored_start = stored_energy(x, mode, th_a_start, p)
     # every element is written by the kernel before it is read (a diverged run raises instead)
-    out = np.empty((N_SIGNALS + len(controller.diagnostics), n_steps))
+    all_signals = options.signals == "all"
+    if all_signals:
+        columns = [*SIGNAL_NAMES, *(f"ctrl_{name}" for name in controller.diagnostics)]
+    else:
+        columns = list(TRACKING_SIGNALS)
+    out = np.empty((len(columns), n_steps))
     controller_state = controller.initial_state()
     if not (
         isinstance(controller_state, np.ndarray)
@@ -326,7 +339,13 @@ def simulate(
         sensor_constants(rig, dt),
         servo_constants(rig.actuator),
         controller_record,
-        LoopSettings(mode=mode, dt=dt, n_sub=n_sub, servo_every=servo_every),
+        LoopSettings(
+            mode=mode,
+            dt=dt,
+            n_sub=n_sub,
+            servo_every=servo_every,
+            n_diagnostics=len(controller.diagnostics),
+        ),
         LoopInputs(
             theta_cmd=_loop_table(theta_cmd),
             reference_base=_loop_table(reference.base),
@@ -339,11 +358,11 @@ def simulate(
         x,
         out,
         kernel_workspace(len(controller.diagnostics), rig.timing.computation_delay_samples),
+        AllSignals(len(columns)) if all_signals else TrackingSignals(len(columns)),
     )
     if status != STATUS_OK:
         raise _divergence(status, k_stop, state_index, dt)
 
-    columns = [*SIGNAL_NAMES, *(f"ctrl_{name}" for name in controller.diagnostics)]
     signals = pd.DataFrame(out.T, columns=columns, copy=False)  # a view: no copy of the table
     th_a_end = prescribed_angle[-1] if mode == ACTUATOR_PRESCRIBED else 0.0
     energy = EnergyBalance(

@@ -12,12 +12,14 @@ import random
 import shutil
 from pathlib import Path
 
+import pandas as pd
 import pytest
 from junitparser import JUnitXml
 
 from qualify.campaign.schema import KeepSpec
 from qualify.cli import main
 from qualify.run.keep import kept_runs, planned_details, ranked_sample, worst_runs
+from qualify.sim.signals import FLIGHT_NAMES, SIGNAL_NAMES
 
 CAMPAIGN = """\
 campaign: {{name: kept}}
@@ -173,6 +175,22 @@ def test_every_run_is_judged_and_only_the_kept_keep_their_detail(folders) -> Non
     assert set(
         json.loads((folders["everything"] / "results.json").read_text())["kept"]["runs"]
     ) == {r["id"] for r in document["runs"]}
+
+
+def test_a_failing_run_simulated_with_the_tracking_signals_alone_keeps_every_signal(
+    folders,
+) -> None:
+    """A run that keeps its detail only if it fails records the tracking signals alone (its
+    criteria read no other); one that fails runs again with every signal. Its stored
+    signals are those of the campaign that recorded every signal of every run."""
+    document = json.loads((folders["policy"] / "results.json").read_text())
+    reasons = document["kept"]["runs"].values()
+    assert any("failed" in why and "sample" not in why for why in reasons)  # not planned full
+    for run_id in document["kept"]["runs"]:
+        stored = pd.read_parquet(folders["policy"] / "runs" / run_id / "signals.parquet")
+        expected = pd.read_parquet(folders["everything"] / "runs" / run_id / "signals.parquet")
+        assert list(stored.columns) == [*SIGNAL_NAMES, *FLIGHT_NAMES]
+        pd.testing.assert_frame_equal(stored, expected, check_exact=True)
 
 
 def test_the_kept_set_is_the_same_for_any_number_of_workers(folders) -> None:
