@@ -14,7 +14,14 @@ from rerun.chunk import RrdReader
 
 from qualify.cli import main
 from qualify.run.keep import ranked_sample
-from qualify.sinks.envelopes import SIGNALS, EnvelopeAccumulator, contribution
+from qualify.sinks.envelopes import (
+    ENVELOPES_FILE,
+    SIGNALS,
+    STATE_FILE,
+    EnvelopeAccumulator,
+    contribution,
+)
+from tests.campaign_files import write_small
 
 S = len(SIGNALS)
 
@@ -178,3 +185,30 @@ def test_no_run_with_signals_gives_empty_envelopes() -> None:
     table = EnvelopeAccumulator([0, 1], 0.01).table()
     assert table.empty
     assert list(table.columns) == ["time_s", "signal", "min", "p5", "p50", "p95", "max"]
+
+
+def test_a_run_whose_bins_could_not_be_made_again_waits_for_the_next_resume(
+    tmp_path: Path, monkeypatch
+) -> None:
+    """Resumed without the envelopes' saved state, finished runs are simulated again for
+    their bins; one that cannot be (here every one) is not counted as held, so the next
+    resume gives it, and the envelopes end as those of the campaign run once."""
+    import qualify.run.worker as worker
+
+    campaign = write_small(tmp_path, runs=2, duration=0.3)
+    argv = ["run", str(campaign), "--out", str(tmp_path / "out"), "--jobs", "1", "--no-rerun"]
+    status = main(argv)
+    folder = tmp_path / "out" / "small"
+    reference = pd.read_parquet(folder / ENVELOPES_FILE)
+    (folder / STATE_FILE).unlink()
+
+    def fails(*args, **kwargs):
+        raise RuntimeError("no simulation this time")
+
+    with monkeypatch.context() as patched:
+        patched.setattr(worker, "simulate", fails)
+        assert main([*argv, "--resume"]) == status
+    assert np.load(folder / STATE_FILE)["indices"].size == 0  # none held
+    assert main([*argv, "--resume"]) == status
+    assert np.load(folder / STATE_FILE)["indices"].size == 4
+    pd.testing.assert_frame_equal(pd.read_parquet(folder / ENVELOPES_FILE), reference)

@@ -44,7 +44,7 @@ from qualify.run.keep import (
 )
 from qualify.run.lock import folder_lock
 from qualify.run.worker import RESULT_FILE, RUN_FILES, execute_run
-from qualify.sim import Scenario, simulate
+from qualify.sim import Scenario, SimOptions, simulate
 from qualify.sinks.envelopes import (
     ENVELOPES_FILE,
     STATE_FILE,
@@ -160,8 +160,11 @@ def _finished(
 
 
 def warm_up() -> None:
-    """Load the compiled kernel in this process (forked workers then share it)."""
-    simulate(Rig(), OpenLoop(), Scenario(duration_s=0.001, actuator="locked"))
+    """Load the compiled loops in this process, recording every signal and recording the
+    tracking signals alone (forked workers then share them)."""
+    for signals in ("all", "tracking"):
+        scenario = Scenario(duration_s=0.001, actuator="locked")
+        simulate(Rig(), OpenLoop(), scenario, SimOptions(signals=signals))
 
 
 def configuration_of(loaded: LoadedCampaign) -> dict[str, Any]:
@@ -364,8 +367,10 @@ def _execute(
         if envelopes is not None:
             if bins is not None:
                 envelopes.add(record["index"], record["inputs_sha256"], bins)
-            else:  # a run that did not complete has no signals
+            elif not record.get("envelope_only"):  # a run that did not complete: no signals
                 envelopes.included[record["index"]] = record["inputs_sha256"]
+            # an envelope-only task without bins (it could not simulate the run again) leaves
+            # the run out: the next resume tries again
             if time.monotonic() - saved > STATE_EVERY_S:  # what a killed campaign keeps
                 envelopes.save_state(folder / STATE_FILE)
                 saved = time.monotonic()
