@@ -41,7 +41,8 @@ from qualify.rig.friction import (
 )
 from qualify.run.executor import run_campaign
 from qualify.run.judge import judge_folder
-from qualify.sim import Scenario, simulate
+from qualify.sim import Scenario, SimOptions, simulate
+from qualify.sim.signals import TRACKING_SIGNALS
 from qualify.sinks.outputs import output_files, register_output, unregister_output
 from tests.campaign_files import write_small
 
@@ -170,6 +171,17 @@ def test_a_plugin_controller_runs_through_simulate(plugin_run) -> None:
     assert np.array_equal(sig.u_V.to_numpy(), np.clip(0.2 * error, -0.3, 0.3))
     assert (sig.u_V.abs() == 0.3).any()  # the clamp acted: the step is the one registered
     assert sig.torque_load_Nm.abs().max() > 10.0  # and it loaded the actuator
+
+
+def test_the_plugin_controllers_loop_records_the_tracking_signals_alone_the_same(
+    plugin, plugin_run
+) -> None:
+    """Its twin of the loop is compiled for either recording (the recording's type)."""
+    controller = plugin.Proportional(kp_V_per_Nm=0.2, output_limit_V=0.3)
+    lean = simulate(Rig(), controller, SCENARIO, SimOptions(signals="tracking")).signals
+    assert list(lean.columns) == list(TRACKING_SIGNALS)
+    for column in TRACKING_SIGNALS:
+        assert np.array_equal(lean[column], plugin_run.signals[column]), column
 
 
 def test_a_plugin_friction_model_runs_through_simulate(friction_run) -> None:

@@ -4,15 +4,19 @@ signal, and only where nothing else is read (the metrics' declared columns)."""
 from __future__ import annotations
 
 import dataclasses
+import json
+from pathlib import Path
 
 import numpy as np
 import pytest
 
+from qualify.cli import main
 from qualify.control import AdaptiveFuzzySlidingMode, OpenLoop, SlidingMode
 from qualify.errors import ParameterError
-from qualify.evaluate.metrics import METRICS, EvaluationError, Metric, RunContext
+from qualify.evaluate.metrics import METRICS, EvaluationError, Metric, MetricValue, RunContext
 from qualify.profiles import SineProfile
 from qualify.rig import Rig
+from qualify.run import worker
 from qualify.run.keep import Detail
 from qualify.run.worker import _flight, records_tracking_only
 from qualify.sim import Scenario, SimOptions, simulate
@@ -124,3 +128,103 @@ def test_a_run_records_the_tracking_signals_alone_only_when_nothing_else_is_read
     assert not records_tracking_only(_data("rig_gain_error_pct"), summary)  # u_applied_V
     assert not records_tracking_only(_data("baseline_excess_Nm"), summary)  # any signal
     assert not records_tracking_only(_data("torque_max_Nm", baseline="accepted"), summary)
+
+
+CAMPAIGN = """\
+campaign: {{name: lean}}
+seed: 3
+simulation: {{duration_s: 0.4}}
+logging: {{rate_Hz: 200}}
+keep: {{all_up_to: 0, worst: 2, sample: 2}}
+actuator: coupled
+profiles: {{sine: {{type: sine, amplitude_deg: 4, frequency_Hz: 2}}}}
+loads: {{spring: {{type: proportional, gradient_Nm_per_deg: 8}}}}
+controllers: {{afsmc: {{type: afsmc}}}}
+criteria:
+  - {{id: TT-2, metric: torque_max_Nm, limit: 0.3 Nm, window: {{start_s: 0.1}}}}
+  - {{id: X-1, metric: {extra}, limit: {limit}, window: {{start_s: 0.1}}}}
+monte_carlo:
+  runs: 16
+  dispersions:
+    rig.shaft.stiffness_Nm_per_rad: {{distribution: normal, sigma_pct: 20}}
+"""
+
+
+def _campaign(
+    tmp_path: Path, monkeypatch, extra: str = "position_max_deg", limit: str = "1 deg"
+) -> tuple[dict, list]:
+    """The campaign run in this process (one job), and (controller, signals) of each
+    simulation the workers asked for."""
+    tmp_path.mkdir(exist_ok=True)
+    calls: list[tuple[str, str]] = []
+    real = worker.simulate
+
+    def spy(rig, controller, scenario, options=None):
+        calls.append((type(controller).__name__, (options or SimOptions()).signals))
+        return real(rig, controller, scenario, options)
+
+    monkeypatch.setattr(worker, "simulate", spy)
+    path = tmp_path / "lean.yaml"
+    path.write_text(CAMPAIGN.format(extra=extra, limit=limit))
+    main(["run", str(path), "--out", str(tmp_path / "out"), "--jobs", "1", "--no-rerun"])
+    return json.loads((tmp_path / "out" / "lean" / "results.json").read_text()), calls
+
+
+def test_runs_that_keep_no_detail_record_the_tracking_signals_alone(
+    tmp_path: Path, monkeypatch
+) -> None:
+    """Every run not planned to keep its detail records the tracking signals; each run that
+    keeps it (failing, worst or sampled) is simulated once with every signal."""
+    monkeypatch.setattr(worker.LeanRuns, "runs", 0)
+    monkeypatch.setattr(worker.LeanRuns, "again", 0)
+    document, calls = _campaign(tmp_path, monkeypatch)
+    kept = document["kept"]["runs"]
+    sampled = [i for i, why in kept.items() if "sample" in why]
+    failed = [
+        r["id"] for r in document["runs"] if r["verdict"] != "pass" and r["id"] not in sampled
+    ]
+    assert failed and len(kept) > len(failed) + len(sampled)  # passing worst runs too
+    assert calls.count(("AdaptiveFuzzySlidingMode", "tracking")) == 16 - len(sampled)
+    assert calls.count(("AdaptiveFuzzySlidingMode", "all")) == len(kept)
+    assert (worker.LeanRuns.runs, worker.LeanRuns.again) == (16 - len(sampled), len(failed))
+
+
+def test_a_process_whose_runs_fail_often_records_every_signal() -> None:
+    """A run again costs a whole run, the lean loop saves a tenth: past one in ten, stop."""
+
+    def pays(runs: int, again: int) -> bool:
+        lean = worker.LeanRuns
+        lean.runs, lean.again = runs, again
+        try:
+            return lean.pay()
+        finally:
+            lean.runs = lean.again = 0
+
+    assert pays(0, 0) and pays(19, 19)  # too few runs to tell
+    assert pays(20, 2) and pays(100, 10)
+    assert not pays(20, 3) and not pays(100, 11)
+
+
+def test_a_plugin_metric_reading_an_undeclared_column_is_judged_on_every_signal(
+    tmp_path: Path, monkeypatch
+) -> None:
+    """A metric that says it reads the torque but reads the current too: the runs that
+    recorded the tracking signals alone run again with every signal, and every verdict is
+    that of the campaign whose runs recorded every signal."""
+
+    def peak_current(window, context):
+        return MetricValue(float(window.i_q_A.abs().max()))
+
+    undeclared = Metric(
+        "peak_current_A", "A", "max", "peak |i_q|", peak_current, columns=("torque_ref_Nm",)
+    )
+    monkeypatch.setitem(METRICS, undeclared.name, undeclared)
+    monkeypatch.setattr(worker.LeanRuns, "runs", 0)
+    monkeypatch.setattr(worker.LeanRuns, "again", 0)
+    document, calls = _campaign(tmp_path / "lean", monkeypatch, "peak_current_A", "2 A")
+    assert ("AdaptiveFuzzySlidingMode", "tracking") in calls
+    monkeypatch.setitem(METRICS, undeclared.name, dataclasses.replace(undeclared, columns=None))
+    everything, calls = _campaign(tmp_path / "all", monkeypatch, "peak_current_A", "2 A")
+    assert ("AdaptiveFuzzySlidingMode", "tracking") not in calls
+    assert [r["criteria"] for r in document["runs"]] == [r["criteria"] for r in everything["runs"]]
+    assert all(r["error"] is None for r in document["runs"])

@@ -163,10 +163,12 @@ criterion. A run that keeps no detail unless it fails, stores no signals
 and is judged only by criteria on the tracking signals (torque and position
 tracking, double-ten, surplus torque, step response, controller effort)
 records those signals alone, a loop about a tenth faster; if it fails it
-runs again with every signal, for its detail. `qualify judge` judges every
-run: a run that kept no signals is simulated again to be judged, and `judge`
-says how many were; a run that the policy keeps under the new criteria but
-that has no stored detail is named, and `qualify run --resume` stores it.
+runs again with every signal, for its detail (a worker whose runs fail more
+than one in ten stops recording the tracking signals alone: it would cost
+more than it saves). `qualify judge` judges every run: a run that kept no
+signals is simulated again to be judged, and `judge` says how many were; a
+run that the policy keeps under the new criteria but that has no stored
+detail is named, and `qualify run --resume` stores it.
 
     keep: {all_up_to: 0, worst: 3, sample: 20, others_rate_Hz: 10}
 """

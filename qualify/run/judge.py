@@ -46,7 +46,7 @@ from qualify.run.worker import (
     SIGNALS_FILE,
     build,
     error_record,
-    judge,
+    judge_tracked,
     read_tracking_only,
     tracking,
 )
@@ -199,19 +199,26 @@ def rejudge_run(spec: dict[str, Any], run_dir: str, old: dict[str, Any]) -> tupl
         return {**record, "code_sha256": old.get("code_sha256")}, False
     stored = _stored_files(spec, directory, old)
     needs_baseline = _needs_baseline(spec)
+    every_signal = None
     if stored is not None:
         signals = pd.read_parquet(stored[0])
         baseline = pd.read_parquet(stored[1]) if needs_baseline else None
         context = build(data)[4]
     else:
         rig, controller, scenario, options, context = build(data)
-        recorded = tracking(options) if read_tracking_only(data["criteria"]) else options
+        lean = read_tracking_only(data["criteria"])
+        recorded = tracking(options) if lean else options
         signals = simulate(rig, controller, scenario, recorded).signals
+        if lean:  # where a plug-in metric reads a column it does not declare
+
+            def every_signal() -> pd.DataFrame:
+                return simulate(rig, controller, scenario, options).signals
+
         if needs_baseline:  # its criterion reads the tracking signals alone
             baseline = simulate(rig, OpenLoop(), scenario, tracking(options)).signals
         else:
             baseline = None
-    criteria = judge(data, signals, baseline, context)
+    criteria, signals = judge_tracked(data, signals, baseline, context, every_signal)
     verdict = worst_verdict([c["verdict"] for c in criteria])
     response = frequency_response(data["criteria"], signals, context)
     record = {**old, "criteria": criteria, "verdict": verdict, "frequency_response": response}

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import time
 import traceback
+from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -226,6 +227,14 @@ def execute_run(
     detail = Detail(**spec["detail"]) if spec.get("detail") else Detail(True)
     bins = None
     record = record_header(spec)
+
+    def every_signal() -> pd.DataFrame:
+        """The run simulated again recording every signal (the same numbers)."""
+        again = time.perf_counter()
+        table = simulate(rig, controller, scenario, options).signals
+        timing["simulate_s"] = timing.get("simulate_s", 0.0) + time.perf_counter() - again
+        return table
+
     try:
         data = spec["data"]
         document = data
@@ -246,7 +255,8 @@ def execute_run(
             record["measured"].update(measured)
             substeps = None
         else:
-            lean = records_tracking_only(data, detail)
+            lean = records_tracking_only(data, detail) and LeanRuns.pay()
+            LeanRuns.runs += lean
             recorded = tracking(options) if lean else options
             result = simulate(rig, controller, scenario, recorded)
             signals, substeps = result.signals, result.substeps
@@ -259,16 +269,21 @@ def execute_run(
             # what the criteria and the stored baseline read: the tracking signals
             baseline = simulate(rig, OpenLoop(), scenario, tracking(options)).signals
         timing["simulate_s"] = time.perf_counter() - start
-        judged = time.perf_counter()
-        criteria = judge(data, signals, baseline, context)
+        judged, simulated = time.perf_counter(), timing["simulate_s"]
+        criteria, judged_on = judge_tracked(
+            data, signals, baseline, context, every_signal if lean else None
+        )
+        if judged_on is not signals:  # a criterion read another column: every signal
+            signals, lean = judged_on, False
+            LeanRuns.again += 1
         verdict = worst_verdict([c["verdict"] for c in criteria])
         response = frequency_response(data["criteria"], signals, context)
-        timing["judge_s"] = time.perf_counter() - judged
+        # less the time of a simulation again, which simulate_s counts
+        timing["judge_s"] = time.perf_counter() - judged - (timing["simulate_s"] - simulated)
         full = detail.keeps(verdict)
         if full and lean:  # it did not pass: its detail is every signal, simulated again
-            again = time.perf_counter()
-            signals, lean = simulate(rig, controller, scenario, options).signals, False
-            timing["simulate_s"] += time.perf_counter() - again
+            signals, lean = every_signal(), False
+            LeanRuns.again += 1
         stored = time.perf_counter()
         if spec.get("envelope_every") and enveloped(data):
             bins = contribution(signals, spec["envelope_every"])
@@ -308,10 +323,12 @@ def execute_run(
     if full and flight is None and signals is not None:  # it failed after its simulation
         try:  # its recording and page show every signal and the flight conditions
             if lean:
-                signals = simulate(rig, controller, scenario, options).signals
+                signals, lean = every_signal(), False
+                LeanRuns.again += 1
             flight = _flight(scenario, signals)
         except Exception:  # the run's error stands; they go without them
             flight = None
+            signals = None if lean else signals
     if full and recording is not None and recording.enabled:
         logged = time.perf_counter()
         try:
@@ -363,6 +380,42 @@ def _flight(scenario: Scenario, signals: pd.DataFrame) -> dict[str, np.ndarray]:
         signals.time_s.to_numpy(),
         signals.theta_a_meas_rad.to_numpy(),
     )
+
+
+def judge_tracked(
+    data: dict[str, Any],
+    signals: pd.DataFrame,
+    baseline: pd.DataFrame | None,
+    context: RunContext,
+    every_signal: Callable[[], pd.DataFrame] | None,
+) -> tuple[list[dict[str, Any]], pd.DataFrame]:
+    """:func:`judge`, and the signals it judged: ``signals``, or where they are the tracking
+    signals alone (``every_signal`` given) and a criterion reads another column (a plug-in
+    metric that does not declare it), ``every_signal()``: the verdict never depends on which
+    signals a run recorded."""
+    try:
+        return judge(data, signals, baseline, context), signals
+    except (KeyError, AttributeError):  # a missing column, by name or as an attribute
+        if every_signal is None:
+            raise
+        signals = every_signal()
+        return judge(data, signals, baseline, context), signals
+
+
+class LeanRuns:
+    """This process's runs that recorded the tracking signals alone, and how many of them
+    ran again with every signal (they failed, or a criterion read another column). The lean
+    loop saves about a tenth of a run and a run again costs a whole one: past one in ten
+    (from the 20th run on) the process's later runs record every signal. A run's numbers
+    are the same either way."""
+
+    runs = 0
+    again = 0
+
+    @classmethod
+    def pay(cls) -> bool:
+        """Whether recording the tracking signals alone still saves time in this process."""
+        return cls.runs < 20 or 10 * cls.again <= cls.runs
 
 
 def records_tracking_only(data: dict[str, Any], detail: Detail) -> bool:

@@ -15,7 +15,9 @@ each control instant t_k = k T the loop
    I^2 t model folds it back), and reaches the motor through the
    amplifier's first-order lag; the actuator's servo runs at its own rate
    (an integer divisor of 1/T) on its sensors;
-4. **records** the signal row for t_k (true state, readings, inputs applied);
+4. **records** the signal row for t_k (true state, readings, inputs applied),
+   or only the tracking signals' row (``record_tracking_stage``): the
+   recording's type picks one, each in a loop compiled for it;
 5. **integrates** the plant over [t_k, t_{k+1}] with classical RK4 in
    ``n_sub`` equal substeps; the amplifier's output and a prescribed
    actuator motion are evaluated exactly at every RK4 stage time;
