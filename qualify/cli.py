@@ -162,6 +162,13 @@ def _run(args: argparse.Namespace) -> int:
                 f"{outcome.recording_error}",
                 file=sys.stderr,
             )
+        if outcome.envelopes_missing:
+            print(
+                f"qualify: warning: {outcome.name}: the envelopes miss "
+                f"{outcome.envelopes_missing} runs that could not be simulated again for them "
+                "(results.json: envelopes_missing); --resume tries again",
+                file=sys.stderr,
+            )
         if outcome.verdict != PASS:
             status = EXIT_FAIL
         runs = str(sum(counts.values()))

@@ -7,7 +7,16 @@ from pathlib import Path
 import pytest
 
 from qualify.cli import main
+from qualify.run.worker import LeanRuns
 from tests.campaign_files import SHIPPED
+
+
+@pytest.fixture(autouse=True, scope="module")
+def fresh_lean_tally() -> None:
+    """Each module's runs start from a fresh tally of the runs that recorded the tracking
+    signals alone (``qualify.run.worker.LeanRuns``, process-wide, inherited by forked
+    workers): one module's failing runs must not decide what another's runs record."""
+    LeanRuns.runs = LeanRuns.again = 0
 
 
 @pytest.fixture(scope="session")

@@ -188,11 +188,12 @@ def test_no_run_with_signals_gives_empty_envelopes() -> None:
 
 
 def test_a_run_whose_bins_could_not_be_made_again_waits_for_the_next_resume(
-    tmp_path: Path, monkeypatch
+    tmp_path: Path, monkeypatch, capsys
 ) -> None:
     """Resumed without the envelopes' saved state, finished runs are simulated again for
-    their bins; one that cannot be (here every one) is not counted as held, so the next
-    resume gives it, and the envelopes end as those of the campaign run once."""
+    their bins; one that cannot be (here every one) is not counted as held: results.json
+    names it, the run warns, the next resume gives it, and the envelopes end as those of
+    the campaign run once."""
     import qualify.run.worker as worker
 
     campaign = write_small(tmp_path, runs=2, duration=0.3)
@@ -207,8 +208,14 @@ def test_a_run_whose_bins_could_not_be_made_again_waits_for_the_next_resume(
 
     with monkeypatch.context() as patched:
         patched.setattr(worker, "simulate", fails)
+        capsys.readouterr()
         assert main([*argv, "--resume"]) == status
     assert np.load(folder / STATE_FILE)["indices"].size == 0  # none held
+    document = json.loads((folder / "results.json").read_text())
+    assert document["envelopes_missing"] == [r["id"] for r in document["runs"]]
+    assert "the envelopes miss 4 runs" in capsys.readouterr().err
     assert main([*argv, "--resume"]) == status
     assert np.load(folder / STATE_FILE)["indices"].size == 4
+    assert "envelopes_missing" not in json.loads((folder / "results.json").read_text())
+    assert "envelopes miss" not in capsys.readouterr().err
     pd.testing.assert_frame_equal(pd.read_parquet(folder / ENVELOPES_FILE), reference)

@@ -4,6 +4,7 @@ signal, and only where nothing else is read (the metrics' declared columns)."""
 from __future__ import annotations
 
 import dataclasses
+import importlib
 import json
 from pathlib import Path
 
@@ -189,31 +190,61 @@ def test_runs_that_keep_no_detail_record_the_tracking_signals_alone(
     assert (worker.LeanRuns.runs, worker.LeanRuns.again) == (16 - len(sampled), len(failed))
 
 
-def test_a_process_whose_runs_fail_often_records_every_signal() -> None:
+def test_a_process_whose_runs_fail_often_records_every_signal(tmp_path: Path, monkeypatch) -> None:
     """A run again costs a whole run, the lean loop saves a tenth: past one in ten, stop."""
 
     def pays(runs: int, again: int) -> bool:
-        lean = worker.LeanRuns
-        lean.runs, lean.again = runs, again
-        try:
-            return lean.pay()
-        finally:
-            lean.runs = lean.again = 0
+        monkeypatch.setattr(worker.LeanRuns, "runs", runs)
+        monkeypatch.setattr(worker.LeanRuns, "again", again)
+        return worker.LeanRuns.pay()
 
     assert pays(0, 0) and pays(19, 19)  # too few runs to tell
     assert pays(20, 2) and pays(100, 10)
     assert not pays(20, 3) and not pays(100, 11)
+    _, calls = _campaign(tmp_path, monkeypatch)  # in a process past one in ten
+    assert calls and all(signals == "all" for _, signals in calls)
+    assert worker.LeanRuns.runs == 100  # no run recorded the tracking signals alone
 
 
-def test_a_plugin_metric_reading_an_undeclared_column_is_judged_on_every_signal(
+def test_a_lean_run_that_errs_after_its_simulation_keeps_every_signal(
     tmp_path: Path, monkeypatch
 ) -> None:
-    """A metric that says it reads the torque but reads the current too: the runs that
-    recorded the tracking signals alone run again with every signal, and every verdict is
-    that of the campaign whose runs recorded every signal."""
+    """An unexpected error after the simulation (here in the frequency response): the run
+    is kept with every signal, simulated once more, never a third time; its page renders."""
+    monkeypatch.setattr(worker.LeanRuns, "runs", 0)
+    monkeypatch.setattr(worker.LeanRuns, "again", 0)
 
-    def peak_current(window, context):
-        return MetricValue(float(window.i_q_A.abs().max()))
+    def broken(*args):
+        raise RuntimeError("a bug")
+
+    monkeypatch.setattr(worker, "frequency_response", broken)
+    document, calls = _campaign(tmp_path, monkeypatch)
+    sampled = [i for i, why in document["kept"]["runs"].items() if "sample" in why]
+    assert calls.count(("AdaptiveFuzzySlidingMode", "tracking")) == 16 - len(sampled)
+    assert calls.count(("AdaptiveFuzzySlidingMode", "all")) == 16
+    for run in document["runs"]:
+        assert "RuntimeError: a bug" in run["error"] and run["detail"] == "full"
+        assert "report_error" not in run and run["timing"]["simulate_s"] > 0
+
+
+def _peak_current_by_attribute(window, context):
+    return MetricValue(float(window.i_q_A.abs().max()))
+
+
+def _peak_current_if_there(window, context):
+    if "i_q_A" not in window:
+        raise EvaluationError("no current in this table")
+    return MetricValue(float(window["i_q_A"].abs().max()))
+
+
+@pytest.mark.parametrize("peak_current", [_peak_current_by_attribute, _peak_current_if_there])
+def test_a_plugin_metric_reading_an_undeclared_column_is_judged_on_every_signal(
+    tmp_path: Path, monkeypatch, peak_current
+) -> None:
+    """A metric that says it reads the torque but reads the current too (failing without it,
+    or saying it cannot be computed): the runs that recorded the tracking signals alone run
+    again with every signal, and every verdict, of the run and of `qualify judge`, is that
+    of the campaign whose runs recorded every signal."""
 
     undeclared = Metric(
         "peak_current_A", "A", "max", "peak |i_q|", peak_current, columns=("torque_ref_Nm",)
@@ -228,3 +259,31 @@ def test_a_plugin_metric_reading_an_undeclared_column_is_judged_on_every_signal(
     assert ("AdaptiveFuzzySlidingMode", "tracking") not in calls
     assert [r["criteria"] for r in document["runs"]] == [r["criteria"] for r in everything["runs"]]
     assert all(r["error"] is None for r in document["runs"])
+    # judge simulates the runs that kept no signals again: the tracking signals, then every one
+    folder = tmp_path / "lean" / "out" / "lean"
+    assert main(["judge", str(folder), "--jobs", "1"]) in (0, 1)
+    judged = json.loads((folder / "results.json").read_text())
+    assert [r["criteria"] for r in judged["runs"]] == [r["criteria"] for r in everything["runs"]]
+
+
+def test_judge_simulates_the_runs_without_signals_recording_the_tracking_signals(
+    tmp_path: Path, monkeypatch
+) -> None:
+    """`qualify judge` simulates again the runs that stored no signals, recording what its
+    criteria read, and judges them as the campaign did."""
+    document, _ = _campaign(tmp_path, monkeypatch)
+    rejudging = importlib.import_module("qualify.run.judge")
+    calls: list[str] = []
+    real = rejudging.simulate
+
+    def spy(rig, controller, scenario, options=None):
+        calls.append((options or SimOptions()).signals)
+        return real(rig, controller, scenario, options)
+
+    monkeypatch.setattr(rejudging, "simulate", spy)
+    folder = tmp_path / "out" / "lean"
+    assert main(["judge", str(folder), "--jobs", "1"]) in (0, 1)
+    summary = [r for r in document["runs"] if r["detail"] == "summary"]
+    assert summary and calls == ["tracking"] * len(summary)
+    judged = json.loads((folder / "results.json").read_text())
+    assert [r["criteria"] for r in judged["runs"]] == [r["criteria"] for r in document["runs"]]

@@ -83,6 +83,7 @@ class CampaignOutcome:
     counts: dict[str, int]
     skipped: int
     recording_error: str | None = None  # the campaign's .rrd could not be written
+    envelopes_missing: int = 0  # runs whose envelope bins could not be made (resume retries)
 
 
 def _prepare_folder(folder: Path, resume: bool) -> None:
@@ -367,10 +368,10 @@ def _execute(
         if envelopes is not None:
             if bins is not None:
                 envelopes.add(record["index"], record["inputs_sha256"], bins)
-            elif not record.get("envelope_only"):  # a run that did not complete: no signals
+            elif not record.get("envelope_only"):  # no signals: it errored, or is a rig log
                 envelopes.included[record["index"]] = record["inputs_sha256"]
             # an envelope-only task without bins (it could not simulate the run again) leaves
-            # the run out: the next resume tries again
+            # the run out: results.json names it, and the next resume tries again
             if time.monotonic() - saved > STATE_EVERY_S:  # what a killed campaign keeps
                 envelopes.save_state(folder / STATE_FILE)
                 saved = time.monotonic()
@@ -438,6 +439,9 @@ def _execute(
     if envelopes is not None:
         write_envelopes(folder / ENVELOPES_FILE, table)
         envelopes.save_state(folder / STATE_FILE)
+        left_out = [s.id for s in specs if s.index not in envelopes.included and enveloped(s.data)]
+        if left_out:
+            document["envelopes_missing"] = left_out
     if recording.enabled:
         try:
             target = folder / f"{name}.rrd"
@@ -455,4 +459,5 @@ def _execute(
         document["counts"],
         skipped,
         document.get("recording_error"),
+        len(document.get("envelopes_missing", [])),
     )

@@ -312,7 +312,8 @@ def _judge_locked(folder: Path, campaign_file: Path | None, jobs: int) -> Judgem
     }
     missing = tuple(runs[i]["id"] for i in kept if runs[i].get("detail", FULL) != FULL)
     unkept = sum(r.get("detail", FULL) != FULL for r in runs)  # an errored run keeps it
-    for key in ("recording", "recording_error"):  # the campaign's recording is not re-made
+    # the campaign's recording and envelopes are not re-made
+    for key in ("recording", "recording_error", "envelopes_missing"):
         if key in previous:
             document[key] = previous[key]
     write_outputs(folder, document)

@@ -227,14 +227,6 @@ def execute_run(
     detail = Detail(**spec["detail"]) if spec.get("detail") else Detail(True)
     bins = None
     record = record_header(spec)
-
-    def every_signal() -> pd.DataFrame:
-        """The run simulated again recording every signal (the same numbers)."""
-        again = time.perf_counter()
-        table = simulate(rig, controller, scenario, options).signals
-        timing["simulate_s"] = timing.get("simulate_s", 0.0) + time.perf_counter() - again
-        return table
-
     try:
         data = spec["data"]
         document = data
@@ -255,11 +247,23 @@ def execute_run(
             record["measured"].update(measured)
             substeps = None
         else:
+            again: list[pd.DataFrame] = []  # the run simulated again with every signal
+
+            def every_signal() -> pd.DataFrame:
+                """The run simulated again recording every signal, once (the same numbers)."""
+                if not again:
+                    begun = time.perf_counter()
+                    again.append(simulate(rig, controller, scenario, options).signals)
+                    timing["simulate_s"] += time.perf_counter() - begun
+                    LeanRuns.again += 1
+                return again[0]
+
             lean = records_tracking_only(data, detail) and LeanRuns.pay()
             LeanRuns.runs += lean
             recorded = tracking(options) if lean else options
             result = simulate(rig, controller, scenario, recorded)
             signals, substeps = result.signals, result.substeps
+            timing["simulate_s"] = time.perf_counter() - start
         if isinstance(scenario.profile, RecordedProfile):  # columns.extra, resampled
             extra = scenario.profile.extra(signals.time_s.to_numpy())
         baseline = None
@@ -273,9 +277,8 @@ def execute_run(
         criteria, judged_on = judge_tracked(
             data, signals, baseline, context, every_signal if lean else None
         )
-        if judged_on is not signals:  # a criterion read another column: every signal
+        if judged_on is not signals:  # judged on every signal after all
             signals, lean = judged_on, False
-            LeanRuns.again += 1
         verdict = worst_verdict([c["verdict"] for c in criteria])
         response = frequency_response(data["criteria"], signals, context)
         # less the time of a simulation again, which simulate_s counts
@@ -283,7 +286,6 @@ def execute_run(
         full = detail.keeps(verdict)
         if full and lean:  # it did not pass: its detail is every signal, simulated again
             signals, lean = every_signal(), False
-            LeanRuns.again += 1
         stored = time.perf_counter()
         if spec.get("envelope_every") and enveloped(data):
             bins = contribution(signals, spec["envelope_every"])
@@ -324,11 +326,11 @@ def execute_run(
         try:  # its recording and page show every signal and the flight conditions
             if lean:
                 signals, lean = every_signal(), False
-                LeanRuns.again += 1
             flight = _flight(scenario, signals)
         except Exception:  # the run's error stands; they go without them
             flight = None
-            signals = None if lean else signals
+            if lean:  # it could not be simulated again: no signals rather than a few
+                signals = None
     if full and recording is not None and recording.enabled:
         logged = time.perf_counter()
         try:
@@ -390,16 +392,21 @@ def judge_tracked(
     every_signal: Callable[[], pd.DataFrame] | None,
 ) -> tuple[list[dict[str, Any]], pd.DataFrame]:
     """:func:`judge`, and the signals it judged: ``signals``, or where they are the tracking
-    signals alone (``every_signal`` given) and a criterion reads another column (a plug-in
-    metric that does not declare it), ``every_signal()``: the verdict never depends on which
-    signals a run recorded."""
+    signals alone (``every_signal`` given) and a criterion cannot be judged on them,
+    ``every_signal()``: a plug-in metric that reads a column it does not declare (a
+    KeyError, an AttributeError, or an ``error`` verdict) gets its verdict on every
+    signal, whichever signals the run recorded."""
     try:
-        return judge(data, signals, baseline, context), signals
+        criteria = judge(data, signals, baseline, context)
     except (KeyError, AttributeError):  # a missing column, by name or as an attribute
         if every_signal is None:
             raise
         signals = every_signal()
         return judge(data, signals, baseline, context), signals
+    if every_signal is not None and any(c["verdict"] == ERROR for c in criteria):
+        signals = every_signal()
+        criteria = judge(data, signals, baseline, context)
+    return criteria, signals
 
 
 class LeanRuns:

@@ -14,6 +14,7 @@ import pytest
 from qualify import plugins
 from qualify.cli import main
 from qualify.errors import OutputError
+from qualify.evaluate import metrics
 from qualify.evaluate.criteria import ERROR, FAIL, PASS, evaluate, not_evaluated
 from qualify.evaluate.metrics import (
     METRICS,
@@ -49,6 +50,14 @@ def _metric(**changes) -> Metric:
         ({"sense": "lower"}, "metric 'plug_Nm': sense 'lower', expected 'max' or 'min'"),
         ({"unit": "furlong"}, f"metric 'plug_Nm': unit 'furlong', expected one of {sorted(UNITS)}"),
         ({"compute": 3.0}, "metric 'plug_Nm': compute is not a function of (window, context)"),
+        (
+            {"columns": ["torque_ref_Nm"]},
+            "metric 'plug_Nm': columns ['torque_ref_Nm'], expected a tuple of names or None",
+        ),
+        (
+            {"columns": ("time_s", 3)},
+            "metric 'plug_Nm': columns ('time_s', 3), expected a tuple of names or None",
+        ),
     ],
 )
 def test_a_metric_registered_badly_is_refused_saying_why(changes, message) -> None:
@@ -56,6 +65,13 @@ def test_a_metric_registered_badly_is_refused_saying_why(changes, message) -> No
         register_metric(_metric(**changes))
     assert str(caught.value) == message
     assert "plug_Nm" not in METRICS
+
+
+@pytest.mark.parametrize("columns", [None, (), ("time_s", "torque_ref_Nm")])
+def test_a_metric_declaring_its_columns_or_none_is_registered(columns, monkeypatch) -> None:
+    monkeypatch.setattr(metrics, "METRICS", dict(METRICS))
+    assert register_metric(_metric(columns=columns)).columns == columns
+    assert metrics.METRICS["plug_Nm"].columns == columns
 
 
 def test_a_criterion_reports_the_reading_it_judged() -> None:
