@@ -252,17 +252,18 @@ def test_a_plugin_metric_reading_an_undeclared_column_is_judged_on_every_signal(
     monkeypatch.setitem(METRICS, undeclared.name, undeclared)
     monkeypatch.setattr(worker.LeanRuns, "runs", 0)
     monkeypatch.setattr(worker.LeanRuns, "again", 0)
-    document, calls = _campaign(tmp_path / "lean", monkeypatch, "peak_current_A", "2 A")
+    document, calls = _campaign(tmp_path / "lean", monkeypatch, "peak_current_A", "1000 A")
     assert ("AdaptiveFuzzySlidingMode", "tracking") in calls
-    monkeypatch.setitem(METRICS, undeclared.name, dataclasses.replace(undeclared, columns=None))
-    everything, calls = _campaign(tmp_path / "all", monkeypatch, "peak_current_A", "2 A")
-    assert ("AdaptiveFuzzySlidingMode", "tracking") not in calls
-    assert [r["criteria"] for r in document["runs"]] == [r["criteria"] for r in everything["runs"]]
-    assert all(r["error"] is None for r in document["runs"])
     # judge simulates the runs that kept no signals again: the tracking signals, then every one
     folder = tmp_path / "lean" / "out" / "lean"
     assert main(["judge", str(folder), "--jobs", "1"]) in (0, 1)
     judged = json.loads((folder / "results.json").read_text())
+    assert judged["provenance"]["judgements"][-1]["resimulated_runs"] > 0
+    monkeypatch.setitem(METRICS, undeclared.name, dataclasses.replace(undeclared, columns=None))
+    everything, calls = _campaign(tmp_path / "all", monkeypatch, "peak_current_A", "1000 A")
+    assert ("AdaptiveFuzzySlidingMode", "tracking") not in calls
+    assert [r["criteria"] for r in document["runs"]] == [r["criteria"] for r in everything["runs"]]
+    assert all(r["error"] is None for r in document["runs"])
     assert [r["criteria"] for r in judged["runs"]] == [r["criteria"] for r in everything["runs"]]
 
 
