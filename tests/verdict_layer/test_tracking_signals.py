@@ -267,12 +267,17 @@ def test_a_plugin_metric_reading_an_undeclared_column_is_judged_on_every_signal(
     assert [r["criteria"] for r in judged["runs"]] == [r["criteria"] for r in everything["runs"]]
 
 
-def test_judge_simulates_the_runs_without_signals_recording_the_tracking_signals(
-    tmp_path: Path, monkeypatch
+@pytest.mark.parametrize(
+    ("metric", "limit", "recorded"),
+    [("position_max_deg", "1 deg", "tracking"), ("current_rms_A", "100 A", "all")],
+)
+def test_judge_simulates_the_runs_without_signals_recording_what_its_criteria_read(
+    tmp_path: Path, monkeypatch, metric: str, limit: str, recorded: str
 ) -> None:
-    """`qualify judge` simulates again the runs that stored no signals, recording what its
-    criteria read, and judges them as the campaign did."""
-    document, _ = _campaign(tmp_path, monkeypatch)
+    """`qualify judge` simulates again the runs that stored no signals, recording the
+    tracking signals alone where its criteria read no other, and judges them as the
+    campaign did."""
+    document, _ = _campaign(tmp_path, monkeypatch, metric, limit)
     rejudging = importlib.import_module("qualify.run.judge")
     calls: list[str] = []
     real = rejudging.simulate
@@ -285,6 +290,30 @@ def test_judge_simulates_the_runs_without_signals_recording_the_tracking_signals
     folder = tmp_path / "out" / "lean"
     assert main(["judge", str(folder), "--jobs", "1"]) in (0, 1)
     summary = [r for r in document["runs"] if r["detail"] == "summary"]
-    assert summary and calls == ["tracking"] * len(summary)
+    assert summary and calls == [recorded] * len(summary)
     judged = json.loads((folder / "results.json").read_text())
     assert [r["criteria"] for r in judged["runs"]] == [r["criteria"] for r in document["runs"]]
+
+
+def test_judge_of_stored_signals_keeps_a_criterion_that_cannot_be_computed_an_error(
+    tmp_path: Path, monkeypatch
+) -> None:
+    """Runs judged on their stored signals (every run keeps them here) under a criterion
+    that cannot be computed: an error saying why, judged on those signals, none simulated."""
+
+    def never(window, context):
+        raise EvaluationError("not on this rig")
+
+    metric = Metric("never_deg", "deg", "max", "never computable", never, ("time_s",))
+    monkeypatch.setitem(METRICS, metric.name, metric)
+    text = CAMPAIGN.format(extra="never_deg", limit="1 deg")
+    path = tmp_path / "lean.yaml"
+    path.write_text(text.replace("keep: {all_up_to: 0, worst: 2, sample: 2}", "keep: {}"))
+    argv = ["run", str(path), "--out", str(tmp_path / "out"), "--jobs", "1", "--no-rerun"]
+    main(argv)
+    folder = tmp_path / "out" / "lean"
+    assert main(["judge", str(folder), "--jobs", "1"]) == 1
+    judged = json.loads((folder / "results.json").read_text())
+    assert judged["provenance"]["judgements"][-1]["resimulated_runs"] == 0
+    for run in judged["runs"]:
+        assert run["verdict"] == "error" and run["criteria"][1]["message"] == "not on this rig"
