@@ -23,7 +23,11 @@ process, so that its peak memory is its own. Measured:
   core, :func:`benchmarks.machine.paired_slowdown`);
 - ``per_run_ms``: each part's time summed over the runs' records and divided by N
   (simulate, judge, store, log, report: the run page); ``campaign_page_s``: rendering the
-  campaign page once more from results.json; ``kept``: runs that kept their detail.
+  campaign page once more from results.json; ``kept``: runs that kept their detail;
+- ``run_alone_ms``: before and after the campaign, the median of 7 simulations of its first
+  run in this process, recording what an unkept run records (the machine's speed of the
+  hour); ``wall_over_run_alone``: the campaign's wall time in those (their mean): a figure
+  of the code that the hour changes less (10,000 runs on 2 workers cannot take under 5000).
 
     python -m benchmarks.monte_carlo_scale 100 1000 [10000]
 """
@@ -34,6 +38,7 @@ import argparse
 import json
 import os
 import resource
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -111,6 +116,7 @@ def measure_here(runs: int, out: Path) -> dict[str, Any]:
     path.write_text(campaign_text(runs))
     loaded = load_campaign(path)
     specs = expand(loaded)
+    alone_before = run_alone_s(specs[0])
     paired_before = paired_slowdown()
     private = PrivateMemory()
     private.start()
@@ -126,6 +132,7 @@ def measure_here(runs: int, out: Path) -> dict[str, Any]:
     campaign_rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # kB on Linux
     worker_rss = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
     paired = [paired_before, paired_slowdown()]  # after: its child has this process's size
+    alone = [alone_before, run_alone_s(specs[0])]
     os.sync()  # the bytes counted are on the disk
     allocated, apparent = _disk(outcome.folder)
     document = json.loads((outcome.folder / "results.json").read_text())
@@ -150,12 +157,30 @@ def measure_here(runs: int, out: Path) -> dict[str, Any]:
         "workers_cpu_s": workers_cpu,
         "stolen_cpu_pct": stolen.pct,
         "paired_slowdown": paired,
+        "run_alone_ms": [1000 * a for a in alone],
+        "wall_over_run_alone": wall / (sum(alone) / 2),
         "per_run_ms": {
             p: 1000 * sum(r["timing"].get(p, 0.0) for r in records) / runs for p in PARTS
         },
         "campaign_page_s": page_s,
         "campaign_page_bytes": page.stat().st_size,
     }
+
+
+def run_alone_s(spec: Any) -> float:
+    """The median wall time of 7 simulations of ``spec`` in this process, recording the
+    tracking signals alone (as a run that keeps no detail does), after one not counted."""
+    from qualify.run.worker import build, tracking
+    from qualify.sim import simulate
+
+    rig, controller, scenario, options, _ = build(spec.data)
+    simulate(rig, controller, scenario, tracking(options))
+    times = []
+    for _ in range(7):
+        start = time.perf_counter()
+        simulate(rig, controller, scenario, tracking(options))
+        times.append(time.perf_counter() - start)
+    return statistics.median(times)
 
 
 def measure(runs: int) -> dict[str, Any]:
@@ -201,6 +226,10 @@ def print_table(results: list[dict[str, Any]]) -> None:
     for when, i in (("before", 0), ("after", 1)):
         values = [(r.get("paired_slowdown") or [None, None])[i] or 0.0 for r in results]
         row(f"  both CPUs: slowdown {when}", values, ".2f")
+    for when, i in (("before", 0), ("after", 1)):
+        values = [(r.get("run_alone_ms") or [0.0, 0.0])[i] for r in results]
+        row(f"  one run alone, {when} [ms]", values, ".1f")
+    row("  wall / one run alone", [r.get("wall_over_run_alone") or 0.0 for r in results], ".0f")
     row("  campaign page render [s]", [r["campaign_page_s"] for r in results], ".2f")
     row("  campaign page [kB]", [r["campaign_page_bytes"] / 1e3 for r in results], ".0f")
 
