@@ -163,8 +163,8 @@ def _finished(
 def warm_up() -> None:
     """Load the compiled loops in this process, recording every signal and recording the
     tracking signals alone (forked workers then share them)."""
+    scenario = Scenario(duration_s=0.001, actuator="locked")
     for signals in ("all", "tracking"):
-        scenario = Scenario(duration_s=0.001, actuator="locked")
         simulate(Rig(), OpenLoop(), scenario, SimOptions(signals=signals))
 
 

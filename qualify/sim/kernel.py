@@ -142,15 +142,11 @@ class LoopSettings(NamedTuple):
 
 
 class AllSignals(NamedTuple):
-    """The loop records every signal and the controller's diagnostics (``rows`` of them)."""
-
-    rows: int
+    """The loop records every signal and the controller's diagnostics (its type says so)."""
 
 
 class TrackingSignals(NamedTuple):
-    """The loop records the TRACKING_SIGNALS alone (``rows``: N_TRACKING)."""
-
-    rows: int
+    """The loop records the TRACKING_SIGNALS alone (its type says so)."""
 
 
 def records_all(recording: AllSignals | TrackingSignals) -> bool:

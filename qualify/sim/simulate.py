@@ -358,7 +358,7 @@ def simulate(
         x,
         out,
         kernel_workspace(len(controller.diagnostics), rig.timing.computation_delay_samples),
-        AllSignals(len(columns)) if all_signals else TrackingSignals(len(columns)),
+        AllSignals() if all_signals else TrackingSignals(),
     )
     if status != STATUS_OK:
         raise _divergence(status, k_stop, state_index, dt)
