@@ -4,6 +4,7 @@ junitparser, and every run's Parquet files through DuckDB, Polars and pyarrow.""
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 import duckdb
@@ -300,3 +301,43 @@ def test_resume_runs_again_a_run_stored_in_the_older_layout(tmp_path: Path, caps
     assert read_metadata(run_dir / "signals.parquet")["format_version"] == FORMAT_VERSION
     glob = str(out / "small" / "runs" / "*" / "signals.parquet")
     assert duckdb.sql(f"select count(*) from read_parquet('{glob}')").fetchone()[0] == 600
+
+
+def _markdown_rows(text: str, header: str) -> list[list[str]]:
+    """The cells of the markdown table that starts with ``header``, without backticks."""
+    lines = text[text.index(header) :].splitlines()[2:]
+    rows = []
+    for line in lines:
+        if not line.startswith("|"):
+            break
+        rows.append([cell.strip().replace("`", "") for cell in line.strip("|").split("|")])
+    return rows
+
+
+UNIT_OF_SUFFIX = {"_rad_s2": "rad/s^2", "_rad_s": "rad/s", "_rad": "rad", "_Nm": "Nm", "_V": "V"}
+UNIT_OF_SUFFIX |= {"_A": "A", "_s": "s"}
+
+
+def test_docs_model_lists_every_signal_in_order_with_its_unit_description_and_recording():
+    from qualify.sim.signals import SIGNALS, TRACKING_SIGNALS
+
+    text = (Path(__file__).parent.parent / "docs" / "model.md").read_text()
+    rows = _markdown_rows(text, "| column | unit | what | tracking |")
+    assert [r[0] for r in rows] == list(SIGNAL_NAMES)
+    for (name, unit, what, tracking), (_, description) in zip(rows, SIGNALS, strict=True):
+        suffix = max((s for s in UNIT_OF_SUFFIX if name.endswith(s)), key=len, default=None)
+        assert unit == (UNIT_OF_SUFFIX[suffix] if suffix else "1"), name
+        assert what == description, name
+        assert (tracking == "yes") == (name in TRACKING_SIGNALS), name
+
+
+def test_docs_model_lists_each_built_in_controllers_diagnostics_as_the_table_names_them():
+    from qualify.control import AdaptiveFuzzySlidingMode, OpenLoop, PidFeedforward, SlidingMode
+
+    text = (Path(__file__).parent.parent / "docs" / "model.md").read_text()
+    listed = {}
+    for kinds, cell in _markdown_rows(text, "| controller (`type`) | diagnostics |"):
+        names = re.findall(r"\bctrl_\w+", cell)
+        listed |= {kind.strip(): names for kind in kinds.split(",")}
+    controllers = (OpenLoop(), PidFeedforward(), SlidingMode(), AdaptiveFuzzySlidingMode())
+    assert listed == {c.type: [f"ctrl_{d}" for d in c.diagnostics] for c in controllers}
