@@ -16,6 +16,9 @@ process, so that its peak memory is its own. Measured:
   grows with the runs); ``campaign_peak_rss_MB``: the campaign process's;
 - ``campaign_cpu_s`` and ``workers_cpu_s``: CPU time (user + system) of the campaign process
   (collecting records, envelopes, results, pages) and of the workers, over the campaign;
+- ``worker_page_faults_per_run``: the workers' minor page faults over the campaign, per run
+  (memory given back to the kernel and faulted in again,
+  :func:`qualify.processes.hold_freed_memory`);
 - ``stolen_cpu_pct``: the cores' time the hypervisor gave to other guests meanwhile
   (:mod:`benchmarks.machine`; a slow figure with much stolen is the machine's);
   ``paired_slowdown``: before and after the campaign, how much slower a compute-bound loop
@@ -121,12 +124,14 @@ def measure_here(runs: int, out: Path) -> dict[str, Any]:
     private = PrivateMemory()
     private.start()
     cpu_before = _cpu_s(resource.RUSAGE_SELF), _cpu_s(resource.RUSAGE_CHILDREN)
+    faults_before = resource.getrusage(resource.RUSAGE_CHILDREN).ru_minflt
     start = time.perf_counter()
     with StolenCPU() as stolen:
         outcome = run_campaign(loaded, specs, out / "out", jobs=JOBS, progress=False)
     wall = time.perf_counter() - start
     campaign_cpu = _cpu_s(resource.RUSAGE_SELF) - cpu_before[0]
     workers_cpu = _cpu_s(resource.RUSAGE_CHILDREN) - cpu_before[1]
+    faults = resource.getrusage(resource.RUSAGE_CHILDREN).ru_minflt - faults_before
     private.stop.set()
     private.join()
     campaign_rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024  # kB on Linux
@@ -155,6 +160,7 @@ def measure_here(runs: int, out: Path) -> dict[str, Any]:
         "campaign_peak_rss_MB": campaign_rss,
         "campaign_cpu_s": campaign_cpu,
         "workers_cpu_s": workers_cpu,
+        "worker_page_faults_per_run": faults / runs,
         "stolen_cpu_pct": stolen.pct,
         "paired_slowdown": paired,
         "run_alone_ms": [1000 * a for a in alone],
@@ -222,6 +228,8 @@ def print_table(results: list[dict[str, Any]]) -> None:
     row("  campaign process peak RSS [MB]", [r["campaign_peak_rss_MB"] for r in results], ".0f")
     row("  campaign process CPU [s]", [r["campaign_cpu_s"] for r in results], ".1f")
     row("  workers CPU [s]", [r["workers_cpu_s"] for r in results], ".1f")
+    faults = [r.get("worker_page_faults_per_run", 0.0) for r in results]
+    row("  worker page faults per run", faults, ".0f")
     row("  CPU stolen by the host [%]", [r["stolen_cpu_pct"] or 0.0 for r in results], ".1f")
     for when, i in (("before", 0), ("after", 1)):
         values = [(r.get("paired_slowdown") or [None, None])[i] or 0.0 for r in results]

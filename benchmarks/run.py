@@ -60,6 +60,8 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -267,6 +269,19 @@ def report_1000() -> dict[str, float | None]:
         }
 
 
+@contextmanager
+def _environment_restored() -> Iterator[None]:
+    """This process's environment as it was on entry, afterwards: a Dask LocalCluster leaves
+    ``MALLOC_TRIM_THRESHOLD_`` (and ``PYTHONHASHSEED``) in it, which the processes the next
+    benchmarks start would inherit (their runs' judging took 5.5 ms instead of 2.3)."""
+    environment = dict(os.environ)
+    try:
+        yield
+    finally:
+        os.environ.clear()
+        os.environ.update(environment)
+
+
 def dask_overhead() -> dict[str, float] | None:
     """Per-run overhead of the Dask executor against the local pool (None without Dask)."""
     try:
@@ -278,7 +293,7 @@ def dask_overhead() -> dict[str, float] | None:
     from qualify.run.executor import run_campaign
 
     text = CAMPAIGN_1000.replace("runs: 1000", "runs: 100").replace("bench-1000", "bench-dask")
-    with tempfile.TemporaryDirectory() as tmp:
+    with tempfile.TemporaryDirectory() as tmp, _environment_restored():
         path = Path(tmp) / "bench.yaml"
         path.write_text(text)
         loaded = load_campaign(path)

@@ -1,5 +1,6 @@
 """Worker processes that stop with the command: pools killed on Ctrl-C or SIGTERM, and
-children that die with their parent even when it is killed outright (Linux)."""
+children that die with their parent even when it is killed outright (Linux); processes
+that run runs keep the memory they free for the next run."""
 
 from __future__ import annotations
 
@@ -14,6 +15,34 @@ from contextlib import contextmanager
 from typing import Any
 
 _PR_SET_PDEATHSIG = 1
+# glibc's mallopt parameters, and what a process that runs runs sets them to
+_M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3
+MMAP_THRESHOLD_BYTES = 32 * 1024 * 1024  # glibc's largest: blocks above it are mapped
+TRIM_THRESHOLD_BYTES = 64 * 1024 * 1024  # free memory the heap keeps before it shrinks
+_holding = False
+
+
+def hold_freed_memory() -> None:
+    """Let glibc's malloc keep the memory this process frees, for its next run (once a
+    process; a no-op where there is no glibc).
+
+    A run allocates and frees tables of about a megabyte (its signals, noise and
+    reference, the criteria's temporaries). glibc gives such blocks back to the kernel
+    and the next run faults them in again: about 1900 page faults a run by default, and
+    4500 (a run 14 % slower) where ``MALLOC_TRIM_THRESHOLD_`` is set, as Dask sets it for
+    its workers, which also stops glibc from raising its thresholds itself. With blocks up
+    to 32 MB on the heap and 64 MB of free heap kept, a run faults in a few dozen pages
+    (``tests/test_processes.py``; ``make bench`` reports the faults a run). Memory stays
+    bounded: what one run frees, the next reuses.
+    """
+    global _holding
+    if _holding or not sys.platform.startswith("linux"):
+        return
+    mallopt = getattr(ctypes.CDLL(None), "mallopt", None)
+    if mallopt is not None:  # musl's accepts and ignores them
+        mallopt(_M_MMAP_THRESHOLD, MMAP_THRESHOLD_BYTES)
+        mallopt(_M_TRIM_THRESHOLD, TRIM_THRESHOLD_BYTES)
+    _holding = True
 
 
 def die_with_parent() -> None:

@@ -36,7 +36,7 @@ from qualify.errors import OutputError
 from qualify.evaluate.criteria import frequency_response, worst_verdict
 from qualify.io.files import verified_run_file, write_json
 from qualify.plugins import loaded_plugins, plugins_sha256
-from qualify.processes import map_in_workers
+from qualify.processes import hold_freed_memory, map_in_workers
 from qualify.run.executor import campaign_document, configuration_of, warm_up
 from qualify.run.keep import FULL, kept_runs
 from qualify.run.lock import folder_lock
@@ -192,6 +192,7 @@ def _stored_files(spec: dict[str, Any], directory: Path, old: dict[str, Any]) ->
 def rejudge_run(spec: dict[str, Any], run_dir: str, old: dict[str, Any]) -> tuple[dict, bool]:
     """The run's record under its specification's criteria, and whether it was simulated
     again (:func:`_stored_files`)."""
+    hold_freed_memory()
     directory, data = Path(run_dir), spec["data"]
     judged = {"criteria_sha256": spec["criteria_sha256"]}
     if old.get("error"):  # the run did not complete: its criteria stay unevaluated

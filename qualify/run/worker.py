@@ -37,6 +37,7 @@ from qualify.io.files import file_entry, write_json
 from qualify.loads.flight import flight_series, flight_sources
 from qualify.measured.report import MODEL_FILE, MODEL_OVERLAYS
 from qualify.measured.run import judge_measured, read_measured
+from qualify.processes import hold_freed_memory
 from qualify.profiles import RecordedProfile
 from qualify.rig import Rig
 from qualify.rig.analysis import (
@@ -211,6 +212,7 @@ def execute_run(
     stored in result.json); with ``spec["envelope_only"]`` it only simulates the run and
     returns those bins (:func:`envelope_only`), writing nothing.
     """
+    hold_freed_memory()
     if spec.get("envelope_only"):
         return envelope_only(spec)
     directory = Path(run_dir)
