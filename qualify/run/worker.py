@@ -217,7 +217,7 @@ def execute_run(
         return envelope_only(spec)
     directory = Path(run_dir)
     start = time.perf_counter()
-    timing: dict[str, float] = {}
+    timing: dict[str, float | int | str] = {}  # how the run was executed: record["timing"]
     signals = None
     lean = False  # whether ``signals`` holds the tracking signals alone
     scenario = None
@@ -257,12 +257,14 @@ def execute_run(
                     begun = time.perf_counter()
                     again.append(simulate(rig, controller, scenario, options).signals)
                     timing["simulate_s"] += time.perf_counter() - begun
+                    timing["simulations"] += 1
                     LeanRuns.again += 1
                 return again[0]
 
             lean = records_tracking_only(data, detail) and LeanRuns.pay()
             LeanRuns.runs += lean
             recorded = tracking(options) if lean else options
+            timing.update(signals_recorded=recorded.signals, simulations=1)
             result = simulate(rig, controller, scenario, recorded)
             signals, substeps = result.signals, result.substeps
             timing["simulate_s"] = time.perf_counter() - start

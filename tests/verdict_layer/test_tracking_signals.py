@@ -188,6 +188,14 @@ def test_runs_that_keep_no_detail_record_the_tracking_signals_alone(
     assert calls.count(("AdaptiveFuzzySlidingMode", "tracking")) == 16 - len(sampled)
     assert calls.count(("AdaptiveFuzzySlidingMode", "all")) == len(kept)
     assert (worker.LeanRuns.runs, worker.LeanRuns.again) == (16 - len(sampled), len(failed))
+    for run in document["runs"]:  # each record says how its run was simulated
+        timing = run["timing"]
+        if run["id"] in failed:  # it failed: run again with every signal for its detail
+            assert (timing["signals_recorded"], timing["simulations"]) == ("tracking", 2)
+        elif run["id"] in kept:  # sampled (planned), or a passing worst one executed again
+            assert (timing["signals_recorded"], timing["simulations"]) == ("all", 1)
+        else:
+            assert (timing["signals_recorded"], timing["simulations"]) == ("tracking", 1)
 
 
 def test_a_process_whose_runs_fail_often_records_every_signal(tmp_path: Path, monkeypatch) -> None:
