@@ -7,6 +7,7 @@ from __future__ import annotations
 import ctypes
 import gc
 import multiprocessing
+import platform
 import signal
 import sys
 from collections.abc import Callable, Iterator, Sequence
@@ -19,30 +20,39 @@ _PR_SET_PDEATHSIG = 1
 _M_TRIM_THRESHOLD, _M_MMAP_THRESHOLD = -1, -3
 MMAP_THRESHOLD_BYTES = 32 * 1024 * 1024  # glibc's largest: blocks above it are mapped
 TRIM_THRESHOLD_BYTES = 64 * 1024 * 1024  # free memory the heap keeps before it shrinks
-_holding = False
+_holding: bool | None = None  # whether this process holds its freed memory
 
 
-def hold_freed_memory() -> None:
-    """Let glibc's malloc keep the memory this process frees, for its next run (once a
-    process; a no-op where there is no glibc).
+def hold_freed_memory() -> bool:
+    """Let glibc's malloc keep the memory this process frees, for its next run; whether it
+    does (once a process; False where the C library is not glibc, or refuses).
 
     A run allocates and frees tables of about a megabyte (its signals, noise and
     reference, the criteria's temporaries). glibc gives such blocks back to the kernel
     and the next run faults them in again: about 1900 page faults a run by default, and
     4500 (a run 14 % slower) where ``MALLOC_TRIM_THRESHOLD_`` is set, as Dask sets it for
     its workers, which also stops glibc from raising its thresholds itself. With blocks up
-    to 32 MB on the heap and 64 MB of free heap kept, a run faults in a few dozen pages
-    (``tests/test_processes.py``; ``make bench`` reports the faults a run). Memory stays
-    bounded: what one run frees, the next reuses.
+    to 32 MB on the heap and up to 64 MB of free memory kept at the top of each malloc
+    arena (a worker runs one run at a time: one arena does the work), a run faults in a
+    few pages (``tests/test_processes.py``; ``make bench`` reports the faults a run).
+    Memory stays bounded: what one run frees, the next reuses. This replaces the two
+    thresholds a ``MALLOC_*_`` variable or ``GLIBC_TUNABLES`` may have set.
     """
     global _holding
-    if _holding or not sys.platform.startswith("linux"):
-        return
-    mallopt = getattr(ctypes.CDLL(None), "mallopt", None)
-    if mallopt is not None:  # musl's accepts and ignores them
-        mallopt(_M_MMAP_THRESHOLD, MMAP_THRESHOLD_BYTES)
-        mallopt(_M_TRIM_THRESHOLD, TRIM_THRESHOLD_BYTES)
-    _holding = True
+    if _holding is None:
+        _holding = glibc() and all(
+            ctypes.CDLL(None).mallopt(parameter, value) == 1  # glibc: 1 when it takes it
+            for parameter, value in (
+                (_M_MMAP_THRESHOLD, MMAP_THRESHOLD_BYTES),
+                (_M_TRIM_THRESHOLD, TRIM_THRESHOLD_BYTES),
+            )
+        )
+    return _holding
+
+
+def glibc() -> bool:
+    """Whether this process's C library is glibc (its allocator reads ``mallopt``)."""
+    return platform.libc_ver()[0] == "glibc"
 
 
 def die_with_parent() -> None:

@@ -11,10 +11,11 @@ from pathlib import Path
 
 import pytest
 
+from qualify.processes import glibc
 from tests.campaign_files import write_small
 
 # Runs one after the other in a fresh process, as a worker does, and prints the minor page
-# faults of the last ones per run. argv: campaign file, run folder, "hold" or "give back".
+# faults of each run. argv: campaign file, run folder, "hold" or "give back".
 FAULTS_PER_RUN = """
 import dataclasses, json, resource, sys
 from pathlib import Path
@@ -34,7 +35,7 @@ for spec in specs:
     record = worker.execute_run({**vars(spec), "detail": lean}, str(folder), "small")
     assert record["error"] is None, record["error"]
     faults.append(resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before)
-print(json.dumps(faults[3:]))
+print(json.dumps(faults))
 """
 
 
@@ -51,10 +52,11 @@ def _faults_per_run(tmp_path: Path, mode: str) -> float:
     )
     assert done.returncode == 0, done.stderr
     faults = json.loads(done.stdout.strip().splitlines()[-1])
-    return sum(faults) / len(faults)
+    # the runs: 4 of AFSMC, then 4 of PID + FF; the last 3, after a run of each warmed up
+    return sum(faults[-3:]) / 3
 
 
-@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="glibc's allocator")
+@pytest.mark.skipif(not glibc(), reason="glibc's allocator")
 def test_a_process_running_runs_faults_in_a_few_pages_a_run_not_its_tables_again(tmp_path):
     held = _faults_per_run(tmp_path, "hold")
     given_back = _faults_per_run(tmp_path, "give back")

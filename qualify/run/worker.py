@@ -217,7 +217,7 @@ def execute_run(
         return envelope_only(spec)
     directory = Path(run_dir)
     start = time.perf_counter()
-    timing: dict[str, float | int | str] = {}  # how the run was executed: record["timing"]
+    timing: dict[str, Any] = {}  # how the run was executed: record["timing"]
     signals = None
     lean = False  # whether ``signals`` holds the tracking signals alone
     scenario = None
@@ -264,8 +264,8 @@ def execute_run(
             lean = records_tracking_only(data, detail) and LeanRuns.pay()
             LeanRuns.runs += lean
             recorded = tracking(options) if lean else options
-            timing.update(signals_recorded=recorded.signals, simulations=1)
             result = simulate(rig, controller, scenario, recorded)
+            timing.update(signals_recorded=recorded.signals, simulations=1)
             signals, substeps = result.signals, result.substeps
             timing["simulate_s"] = time.perf_counter() - start
         if isinstance(scenario.profile, RecordedProfile):  # columns.extra, resampled
