@@ -156,6 +156,8 @@ def _run(args: argparse.Namespace) -> int:
         elapsed = time.perf_counter() - start
         verdict = outcome.verdict.upper()
         print(f"{outcome.name}: {verdict} ({tally}; {elapsed:.1f} s) -> {outcome.folder}")
+        for reason in outcome.reasons:
+            print(f"  {reason}")
         if outcome.recording_error:
             print(
                 f"qualify: warning: {outcome.name}: no campaign recording: "
@@ -218,6 +220,8 @@ def _judge(args: argparse.Namespace) -> int:
         f"{args.folder}: {judgement.verdict.upper()} (was {judgement.verdict_before.upper()}; "
         f"{len(judgement.changed)} verdict(s) changed{again})"
     )
+    for reason in judgement.reasons:
+        print(f"  {reason}")
     return EXIT_PASS if judgement.verdict == PASS else EXIT_FAIL
 
 

@@ -89,7 +89,7 @@ def _results(case: junitparser.TestCase) -> list[str]:
 
 @pytest.mark.parametrize(("minimum", "verdict"), [(40, "pass"), (60, "fail")])
 def test_a_yield_criterion_is_one_testcase_and_the_ci_verdict_is_the_campaigns(
-    tmp_path: Path, minimum: int, verdict: str
+    tmp_path: Path, minimum: int, verdict: str, capsys
 ) -> None:
     campaign = tmp_path / "yield.yaml"
     campaign.write_text(YIELD.format(minimum=minimum))
@@ -110,14 +110,22 @@ def test_a_yield_criterion_is_one_testcase_and_the_ci_verdict_is_the_campaigns(
     assert not any(name == "EFF-1" and cls != f"yield-{minimum}.yield" for cls, name in cases)
     yield_case = cases[(f"yield-{minimum}.yield", "EFF-1")]
     assert _results(yield_case) == ([] if verdict == "pass" else ["Failure"])
+    printed = capsys.readouterr().out.splitlines()
+    reasons = [line for line in printed if line.startswith("  ")]  # under the verdict line
     if verdict == "fail":
         message = yield_case.result[0].message
         assert "yield 50 % (3 of 6 runs pass), minimum 60 %" in message
+        assert reasons == [f"  EFF-1: {message}"]  # the command line says what junit.xml says
+    else:
+        assert reasons == []  # EFF-2 passes every run, EFF-1 its yield
     lines = yield_case.system_out.splitlines()
     assert len(lines) == 1 + 6 and lines[1].startswith("amplitude_V=0.5-mc0000: pass: ")
     assert sum(line.split(": ")[1] == "fail" for line in lines[1:]) == 3
-    # qualify judge writes the same verdict into junit.xml
+    # qualify judge writes the same verdict into junit.xml, and prints the same reasons
     assert main(["judge", str(folder), "--jobs", "1"]) == status
+    assert [line for line in capsys.readouterr().out.splitlines() if line.startswith("  ")] == (
+        reasons
+    )
     again = _read_junit(folder / "junit.xml")
     assert (again.tests, again.failures, again.errors) == (suite.tests, suite.failures, 0)
 

@@ -95,6 +95,47 @@ def criterion_statistics(criterion: dict[str, Any], runs: list[dict[str, Any]]) 
     return stats
 
 
+def verdict_reasons(statistics: list[dict[str, Any]]) -> list[str]:
+    """Why each criterion that does not pass the campaign does not, one line each (what the
+    command line prints under the campaign's verdict; a yield in junit.xml's words)."""
+    reasons = []
+    for s in statistics:
+        if s["verdict"] == PASS:
+            continue
+        if s["verdict"] == ERROR:
+            why = f"could not be judged on {s['errored']} of {s['runs']} runs"
+        elif s["judged_on"] is not None:
+            why = yield_text(s)
+        else:
+            why = f"{s['runs'] - s['passed']} of {s['runs']} runs fail it{_worst_text(s)}"
+        reasons.append(f"{s['id']}: {why}")
+    return reasons
+
+
+def yield_text(stats: dict[str, Any]) -> str:
+    """The yield against its minimum, with the confidence bound when the statistics have one."""
+    text = (
+        f"yield {stats.get('yield_pct', 0.0):.4g} % ({stats.get('passed', 0)} of "
+        f"{stats.get('runs', 0)} runs pass), minimum {stats.get('min_yield_pct'):g} %"
+    )
+    bound = stats.get("yield_lower_bound_pct")
+    if bound is not None:
+        confidence = stats.get("yield_confidence")
+        text += f", lower bound {bound:.4g} %"
+        if confidence is not None:
+            text += f" at {confidence * 100:g} % confidence"
+    if stats.get("judged_on"):
+        judged = "the lower bound" if stats["judged_on"] == "lower_bound" else stats["judged_on"]
+        text += f", judged on {judged}"
+    return text + _worst_text(stats)
+
+
+def _worst_text(stats: dict[str, Any]) -> str:
+    if stats.get("worst") is None:
+        return ""
+    return f"; worst {stats['worst']:.6g} {stats['unit']} ({stats.get('worst_run')})"
+
+
 def campaign_verdict(statistics: list[dict[str, Any]], runs: list[dict[str, Any]]) -> str:
     """error if any run errored; else the worst of the criteria's campaign-level verdicts."""
     if any(r["verdict"] == ERROR for r in runs):

@@ -29,7 +29,7 @@ from qualify.campaign.loader import CampaignError, LoadedCampaign
 from qualify.control import OpenLoop
 from qualify.errors import OutputError
 from qualify.evaluate.criteria import ERROR, FAIL, PASS, verdicts_hold
-from qualify.evaluate.statistics import campaign_verdict, criterion_statistics
+from qualify.evaluate.statistics import campaign_verdict, criterion_statistics, verdict_reasons
 from qualify.io.files import file_entry, matches_entry, read_json
 from qualify.plugins import plugins_sha256
 from qualify.processes import worker_pool
@@ -84,6 +84,7 @@ class CampaignOutcome:
     skipped: int
     recording_error: str | None = None  # the campaign's .rrd could not be written
     envelopes_missing: int = 0  # runs whose envelope bins could not be made (resume retries)
+    reasons: tuple[str, ...] = ()  # why each criterion that does not pass does not
 
 
 def _prepare_folder(folder: Path, resume: bool) -> None:
@@ -460,4 +461,5 @@ def _execute(
         skipped,
         document.get("recording_error"),
         len(document.get("envelopes_missing", [])),
+        tuple(verdict_reasons(document["statistics"])),
     )

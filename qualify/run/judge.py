@@ -34,6 +34,7 @@ from qualify.campaign.loader import CampaignError, LoadedCampaign, load_campaign
 from qualify.control import OpenLoop
 from qualify.errors import OutputError
 from qualify.evaluate.criteria import frequency_response, worst_verdict
+from qualify.evaluate.statistics import verdict_reasons
 from qualify.io.files import verified_run_file, write_json
 from qualify.plugins import loaded_plugins, plugins_sha256
 from qualify.processes import hold_freed_memory, map_in_workers
@@ -71,6 +72,7 @@ class Judgement:
     resimulated: int
     unkept: int = 0
     detail_missing: tuple[str, ...] = ()
+    reasons: tuple[str, ...] = ()  # why each criterion that does not pass does not
 
 
 def definition(document: dict[str, Any]) -> dict[str, Any]:
@@ -326,4 +328,5 @@ def _judge_locked(folder: Path, campaign_file: Path | None, jobs: int) -> Judgem
         sum(again for _, again in outcomes),
         unkept,
         missing,
+        tuple(verdict_reasons(document["statistics"])),
     )

@@ -30,6 +30,7 @@ from pathlib import Path
 from typing import Any
 
 from qualify.evaluate.criteria import ERROR, FAIL, PASS
+from qualify.evaluate.statistics import yield_text
 from qualify.io.files import atomic_write
 
 YIELD_CLASS = "yield"
@@ -63,26 +64,6 @@ def _failure_text(c: dict[str, Any]) -> str:
         f"{c['metric']} = {_fmt(c['value'])} {unit}, limit {_fmt(c['limit'])} "
         f"{unit}, margin {_fmt(c['margin'])} {unit}"
     )
-
-
-def yield_text(stats: dict[str, Any]) -> str:
-    """The yield against its minimum, with the confidence bound when the statistics have one."""
-    text = (
-        f"yield {stats.get('yield_pct', 0.0):.4g} % ({stats.get('passed', 0)} of "
-        f"{stats.get('runs', 0)} runs pass), minimum {stats.get('min_yield_pct'):g} %"
-    )
-    bound = stats.get("yield_lower_bound_pct")
-    if bound is not None:
-        confidence = stats.get("yield_confidence")
-        text += f", lower bound {bound:.4g} %"
-        if confidence is not None:
-            text += f" at {confidence * 100:g} % confidence"
-    if stats.get("judged_on"):
-        judged = "the lower bound" if stats["judged_on"] == "lower_bound" else stats["judged_on"]
-        text += f", judged on {judged}"
-    if stats.get("worst") is not None:
-        text += f"; worst {_fmt(stats['worst'])} {stats['unit']} ({stats.get('worst_run')})"
-    return text
 
 
 def _case(classname: str, name: str, seconds: float) -> ET.Element:

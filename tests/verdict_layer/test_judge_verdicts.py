@@ -49,7 +49,11 @@ def full_rate(tmp_path: Path) -> Path:
 def test_judge_reads_full_rate_signals_back_and_keeps_an_errored_run(full_rate: Path) -> None:
     before = _results(full_rate)
     assert before["verdict"] == "error"
-    assert judge_folder(full_rate, jobs=1) == Judgement([], "error", "error", 0)
+    unjudged = (
+        "EFF-1: could not be judged on 1 of 2 runs",
+        "SUP-1: could not be judged on 1 of 2 runs",
+    )
+    assert judge_folder(full_rate, jobs=1) == Judgement([], "error", "error", 0, reasons=unjudged)
     after = _results(full_rate)
     assert _criteria(after) == _criteria(before)
     bad = next(r for r in after["runs"] if r["verdict"] == "error")

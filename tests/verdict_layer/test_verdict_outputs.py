@@ -15,7 +15,8 @@ import qualify
 from qualify import __version__
 from qualify.errors import OutputError
 from qualify.evaluate.criteria import not_evaluated
-from qualify.sinks.junit import class_part, write_junit, yield_text
+from qualify.evaluate.statistics import yield_text
+from qualify.sinks.junit import class_part, write_junit
 from qualify.sinks.results import (
     RESULTS_FORMAT,
     provenance,

@@ -25,6 +25,7 @@ from qualify.evaluate.statistics import (
     OBSERVED,
     campaign_verdict,
     criterion_statistics,
+    verdict_reasons,
     yield_lower_bound,
 )
 
@@ -372,3 +373,36 @@ TEN_DEG = complex(0.984807753012208, 0.17364817766693033)
 def test_the_double_ten_band(response, meets) -> None:
     assert math.degrees(np.angle(TEN_DEG)) == 10.0
     assert bool(meets_double_ten(response)) == meets
+
+
+def test_each_criterion_that_does_not_pass_says_why_in_one_line() -> None:
+    def named(name: str, stats: dict) -> dict:
+        return {**stats, "id": name}
+
+    passing = criterion_statistics(criterion(), runs_with([0.1, 0.2]))
+    every_one = criterion_statistics(  # 40 of 40 pass: the bound is 0.05^(1/40) = 92.78 %
+        criterion(min_yield_pct=95.0, yield_confidence=0.95), runs_with([0.5] * 40)
+    )
+    observed = criterion_statistics(criterion(min_yield_pct=98.0), runs_with([0.5] * 39 + [2.0]))
+    failing = criterion_statistics(criterion(), runs_with([0.1, 1.2, 0.3]))
+    records = runs_with([0.1, 0.2])
+    records[1]["criteria"] = not_evaluated([criterion()], "the run did not complete")
+    errored = criterion_statistics(criterion(), records)
+    reasons = verdict_reasons(
+        [
+            passing,
+            named("Y-1", every_one),
+            named("Y-2", observed),
+            named("F-1", failing),
+            named("E-1", errored),
+        ]
+    )
+    assert reasons == [
+        "Y-1: yield 100 % (40 of 40 runs pass), minimum 95 %, lower bound "
+        f"{100 * 0.05 ** (1 / 40):.4g} % at 95 % confidence, judged on the lower bound; "
+        "worst 0.5 Nm (r000)",
+        "Y-2: yield 97.5 % (39 of 40 runs pass), minimum 98 %, lower bound 88.68 % at 95 % "
+        "confidence, judged on observed; worst 2 Nm (r039)",
+        "F-1: 1 of 3 runs fail it; worst 1.2 Nm (r001)",
+        "E-1: could not be judged on 1 of 2 runs",
+    ]
