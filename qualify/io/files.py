@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import os
 import tempfile
 from collections.abc import Callable, Iterator
@@ -108,6 +109,14 @@ def matches_entry(path: Path, entry: dict[str, Any]) -> bool:
         return path.stat().st_size == entry["size"] and sha256_of(path) == entry["sha256"]
     except (OSError, KeyError, TypeError):  # no such file, or an entry of another shape
         return False
+
+
+def finite_number(value: Any) -> float | None:
+    """A JSON value as a float when it is a finite number, else None (None, a string, a
+    flag: a boolean is not a number here; strict JSON holds no NaN or Infinity)."""
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        return None
+    return float(value) if math.isfinite(value) else None
 
 
 def read_json(path: Path) -> Any:

@@ -31,7 +31,6 @@ Mann-Whitney p-values), never a regression on its own.
 
 from __future__ import annotations
 
-import math
 import re
 from pathlib import Path
 from typing import Any
@@ -42,7 +41,7 @@ from scipy import stats
 from qualify import __version__
 from qualify.errors import OutputError, QualifyError
 from qualify.evaluate.criteria import ERROR, FAIL, PASS
-from qualify.io.files import write_json
+from qualify.io.files import finite_number, write_json
 from qualify.run.judge import definition, differences
 from qualify.sinks.results import now_utc, read_results
 
@@ -72,20 +71,13 @@ def _tool(provenance: dict[str, Any]) -> dict[str, Any]:
     }
 
 
-def _finite(value: Any) -> float | None:
-    """A number, or None for anything else (strict JSON holds no NaN or Infinity)."""
-    if isinstance(value, bool) or not isinstance(value, int | float):
-        return None
-    return float(value) if math.isfinite(value) else None
-
-
 def _delta(a: Any, b: Any) -> float | None:
-    a, b = _finite(a), _finite(b)
-    return None if a is None or b is None else _finite(b - a)
+    a, b = finite_number(a), finite_number(b)
+    return None if a is None or b is None else finite_number(b - a)
 
 
 def _num(value: Any, unit: str = "") -> str:
-    number = _finite(value)
+    number = finite_number(value)
     return "n/a" if number is None else f"{number:.4g} {unit}".strip()
 
 
@@ -98,7 +90,7 @@ def _margin_shrank(
 ) -> tuple[bool, float | None]:
     """Whether the margin shrank by strictly more than ``tolerance_pct`` % of |limit_b|,
     and by how much (A's margin minus B's, in the metric's unit)."""
-    a, b, limit = _finite(margin_a), _finite(margin_b), _finite(limit_b)
+    a, b, limit = finite_number(margin_a), finite_number(margin_b), finite_number(limit_b)
     if a is None or b is None:
         return False, None
     shrink = a - b
@@ -107,7 +99,7 @@ def _margin_shrank(
 
 
 def _pct_of_limit(amount: float | None, limit: Any) -> float | None:
-    limit = _finite(limit)
+    limit = finite_number(limit)
     if amount is None or not limit:
         return None
     return 100.0 * amount / abs(limit)
@@ -189,27 +181,27 @@ def _criterion_summary(document: dict[str, Any], cid: str) -> dict[str, Any]:
     definition_ = next(c for c in document["criteria"] if c["id"] == cid)
     statistic = next((s for s in document["statistics"] if s.get("id") == cid), {})
     results = [c for r in document["runs"] for c in r.get("criteria", []) if c["id"] == cid]
-    margins = [m for m in (_finite(c.get("margin")) for c in results) if m is not None]
+    margins = [m for m in (finite_number(c.get("margin")) for c in results) if m is not None]
     unit = statistic.get("unit") or next((c.get("unit") for c in results if c.get("unit")), "")
     return {
         "metric": definition_.get("metric"),
         "unit": unit,
         "requirement": definition_.get("requirement", ""),
-        "limit": _finite(definition_.get("limit")),
+        "limit": finite_number(definition_.get("limit")),
         "window": definition_.get("window"),
         "reading": definition_.get("reading"),
         "min_yield_pct": definition_.get("min_yield_pct"),
         "verdict": statistic.get("verdict", ERROR),
-        "worst": _finite(statistic.get("worst")),
+        "worst": finite_number(statistic.get("worst")),
         "worst_run": statistic.get("worst_run"),
         "worst_margin": min(margins) if margins else None,
-        "yield_pct": _finite(statistic.get("yield_pct")),
-        "yield_lower_bound_pct": _finite(statistic.get("yield_lower_bound_pct")),
+        "yield_pct": finite_number(statistic.get("yield_pct")),
+        "yield_lower_bound_pct": finite_number(statistic.get("yield_lower_bound_pct")),
         "runs": statistic.get("runs", len(results)),
         "passed": statistic.get("passed"),
         "errored": statistic.get("errored"),
-        "mean": _finite(statistic.get("mean")),
-        "p95": _finite(statistic.get("p95")),
+        "mean": finite_number(statistic.get("mean")),
+        "p95": finite_number(statistic.get("p95")),
     }
 
 
@@ -298,9 +290,9 @@ def _run_criterion(result: dict[str, Any] | None) -> dict[str, Any] | None:
     if result is None:
         return None
     return {
-        "value": _finite(result.get("value")),
-        "limit": _finite(result.get("limit")),
-        "margin": _finite(result.get("margin")),
+        "value": finite_number(result.get("value")),
+        "limit": finite_number(result.get("limit")),
+        "margin": finite_number(result.get("margin")),
         "verdict": result.get("verdict"),
         "unit": result.get("unit", ""),
         "message": result.get("message", ""),
@@ -427,7 +419,7 @@ def compare_runs(
 
 
 def _p_value(value: Any) -> float | None:
-    number = _finite(value)
+    number = finite_number(value)
     return None if number is None else min(max(number, 0.0), 1.0)
 
 
@@ -465,9 +457,9 @@ def distribution_shift(a: np.ndarray, b: np.ndarray) -> dict[str, Any]:
         ks = stats.ks_2samp(a, b)
         mw = stats.mannwhitneyu(a, b, alternative="two-sided")
         shift.update(
-            ks_statistic=_finite(ks.statistic),
+            ks_statistic=finite_number(ks.statistic),
             ks_p_value=_p_value(ks.pvalue),
-            mann_whitney_u=_finite(mw.statistic),
+            mann_whitney_u=finite_number(mw.statistic),
             mann_whitney_p_value=_p_value(mw.pvalue),
         )
     return shift
@@ -482,7 +474,7 @@ def matrix_point(run_id: str) -> str:
 def criterion_values(document: dict[str, Any], cid: str, point: str) -> np.ndarray:
     """A criterion's values over the runs at one matrix point (those with a value)."""
     values = [
-        _finite(c.get("value"))
+        finite_number(c.get("value"))
         for r in document["runs"]
         if matrix_point(r["id"]) == point
         for c in r.get("criteria", [])
@@ -500,7 +492,7 @@ def compare_distributions(a: dict[str, Any], b: dict[str, Any]) -> list[dict[str
     points = list(dict.fromkeys(p for r in a["runs"] if (p := matrix_point(r["id"])) in points_b))
     ids_b = {c["id"] for c in b["criteria"]}
     limits = {
-        side: {c["id"]: _finite(c.get("limit")) for c in doc["criteria"]}
+        side: {c["id"]: finite_number(c.get("limit")) for c in doc["criteria"]}
         for side, doc in (("a", a), ("b", b))
     }
     shifts = []
@@ -568,7 +560,7 @@ def compare_documents(
     """The comparison document of two results documents (``comparison.json`` without the
     run pages chosen): sides, verdicts, regressions, criteria, runs, distributions,
     inputs."""
-    if not (_finite(margin_tolerance_pct) is not None and margin_tolerance_pct >= 0):
+    if not (finite_number(margin_tolerance_pct) is not None and margin_tolerance_pct >= 0):
         raise ComparisonError(
             f"--margin-tolerance: {margin_tolerance_pct}, expected a percentage >= 0"
         )

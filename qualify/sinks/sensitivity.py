@@ -29,6 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.stats import rankdata
 
+from qualify.io.files import finite_number
 from qualify.sinks.values import number
 
 MIN_RUNS = 3
@@ -66,17 +67,14 @@ class Correlation:
         return abs(self.away or 0.0) if self.non_monotone else abs(self.rho)
 
 
-def _finite(value: object) -> bool:
-    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
-
-
 def finite_values(values: Sequence[object] | np.ndarray) -> np.ndarray:
     """``values`` as floats, NaN where one is not a finite number (None, a flag, inf); a
     float array is taken as it is (its infinities count as not finite). Convert a list
     once when it is correlated with several others."""
     if isinstance(values, np.ndarray) and values.dtype == np.float64:
         return values
-    return np.array([float(v) if _finite(v) else math.nan for v in values], dtype=float)
+    numbers = (finite_number(v) for v in values)
+    return np.array([math.nan if n is None else n for n in numbers], dtype=float)
 
 
 def cell_codes(cells: Sequence[object] | np.ndarray | None, runs: int) -> np.ndarray:
