@@ -95,15 +95,21 @@ def criterion_statistics(criterion: dict[str, Any], runs: list[dict[str, Any]]) 
     return stats
 
 
-def verdict_reasons(statistics: list[dict[str, Any]]) -> list[str]:
+def verdict_reasons(statistics: list[dict[str, Any]], runs: list[dict[str, Any]]) -> list[str]:
     """Why each criterion that does not pass the campaign does not, one line each (what the
-    command line prints under the campaign's verdict; a yield in junit.xml's words)."""
+    command line prints under the campaign's verdict; a yield in junit.xml's words; for a
+    criterion that could not be judged, the first such run's message)."""
+    messages = {(r["id"], c["id"]): c.get("message") for r in runs for c in r["criteria"]}
     reasons = []
     for s in statistics:
         if s["verdict"] == PASS:
             continue
         if s["verdict"] == ERROR:
-            why = f"could not be judged on {s['errored']} of {s['runs']} runs"
+            first = s["errored_runs"][0]
+            why = (
+                f"could not be judged on {s['errored']} of {s['runs']} runs; "
+                f"{first}: {messages.get((first, s['id']))}"
+            )
         elif s["judged_on"] is not None:
             why = yield_text(s)
         else:

@@ -461,5 +461,5 @@ def _execute(
         skipped,
         document.get("recording_error"),
         len(document.get("envelopes_missing", [])),
-        tuple(verdict_reasons(document["statistics"])),
+        tuple(verdict_reasons(document["statistics"], document["runs"])),
     )

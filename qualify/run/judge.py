@@ -328,5 +328,5 @@ def _judge_locked(folder: Path, campaign_file: Path | None, jobs: int) -> Judgem
         sum(again for _, again in outcomes),
         unkept,
         missing,
-        tuple(verdict_reasons(document["statistics"])),
+        tuple(verdict_reasons(document["statistics"], document["runs"])),
     )

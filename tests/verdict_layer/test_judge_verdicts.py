@@ -3,6 +3,7 @@ that errored, the verdict changes it lists, and how it names a changed definitio
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 from pathlib import Path
@@ -49,11 +50,17 @@ def full_rate(tmp_path: Path) -> Path:
 def test_judge_reads_full_rate_signals_back_and_keeps_an_errored_run(full_rate: Path) -> None:
     before = _results(full_rate)
     assert before["verdict"] == "error"
-    unjudged = (
+    judgement = judge_folder(full_rate, jobs=1)
+    assert dataclasses.replace(judgement, reasons=()) == Judgement([], "error", "error", 0)
+    bad_id = next(r["id"] for r in before["runs"] if r["verdict"] == "error")
+    assert [reason.split("; ")[0] for reason in judgement.reasons] == [
         "EFF-1: could not be judged on 1 of 2 runs",
         "SUP-1: could not be judged on 1 of 2 runs",
+    ]
+    assert all(
+        reason.split("; ", 1)[1].startswith(f"{bad_id}: not evaluated: the run did not complete: ")
+        for reason in judgement.reasons
     )
-    assert judge_folder(full_rate, jobs=1) == Judgement([], "error", "error", 0, reasons=unjudged)
     after = _results(full_rate)
     assert _criteria(after) == _criteria(before)
     bad = next(r for r in after["runs"] if r["verdict"] == "error")

@@ -388,6 +388,8 @@ def test_each_criterion_that_does_not_pass_says_why_in_one_line() -> None:
     records = runs_with([0.1, 0.2])
     records[1]["criteria"] = not_evaluated([criterion()], "the run did not complete")
     errored = criterion_statistics(criterion(), records)
+    for record in records:  # the errored criterion's records, under its name
+        record["criteria"] = [{**c, "id": "E-1"} for c in record["criteria"]]
     reasons = verdict_reasons(
         [
             passing,
@@ -395,7 +397,8 @@ def test_each_criterion_that_does_not_pass_says_why_in_one_line() -> None:
             named("Y-2", observed),
             named("F-1", failing),
             named("E-1", errored),
-        ]
+        ],
+        records,
     )
     assert reasons == [
         "Y-1: yield 100 % (40 of 40 runs pass), minimum 95 %, lower bound "
@@ -404,5 +407,5 @@ def test_each_criterion_that_does_not_pass_says_why_in_one_line() -> None:
         "Y-2: yield 97.5 % (39 of 40 runs pass), minimum 98 %, lower bound 88.68 % at 95 % "
         "confidence, judged on observed; worst 2 Nm (r039)",
         "F-1: 1 of 3 runs fail it; worst 1.2 Nm (r001)",
-        "E-1: could not be judged on 1 of 2 runs",
+        "E-1: could not be judged on 1 of 2 runs; r001: not evaluated: the run did not complete",
     ]
