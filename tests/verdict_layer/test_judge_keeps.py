@@ -14,7 +14,7 @@ from qualify.campaign.schema import KeepSpec
 from qualify.cli import main
 from qualify.run.judge import judge_folder
 from qualify.run.keep import kept_runs
-from tests.verdict_layer.test_keep_policy import CAMPAIGN, POLICY
+from tests.verdict_layer.test_keep_policy import POLICY, campaign_text
 
 LOW_RATE = POLICY.replace("}", ", others_rate_Hz: 100}")  # the unkept keep 100 Hz signals
 CRITERIA = ["TT-2", "PT-2"]
@@ -34,7 +34,7 @@ def finished(tmp_path_factory) -> dict[str, Path]:
     folders = {}
     for name, keep in (("policy", POLICY), ("low-rate", LOW_RATE)):
         campaign = tmp / f"{name}.yaml"
-        campaign.write_text(CAMPAIGN.format(keep=keep))
+        campaign.write_text(campaign_text(keep))
         main(["run", str(campaign), "--out", str(tmp / name), "--jobs", "1", "--no-rerun"])
         folders[name] = tmp / name / "kept"
     return folders
@@ -70,7 +70,7 @@ def test_judge_names_the_runs_the_policy_now_keeps_without_their_detail(
     folder = _copy(finished, "policy", tmp_path)
     before = _results(folder)
     edited = tmp_path / "edited.yaml"  # the 4 worst runs of each criterion, not 2
-    edited.write_text(CAMPAIGN.format(keep=POLICY.replace("worst: 2", "worst: 4")))
+    edited.write_text(campaign_text(POLICY.replace("worst: 2", "worst: 4")))
     capsys.readouterr()
     main(["judge", str(folder), "--campaign", str(edited), "--jobs", "1"])
     out = capsys.readouterr().out

@@ -20,25 +20,14 @@ from qualify.campaign.schema import KeepSpec
 from qualify.cli import main
 from qualify.run.keep import kept_runs, planned_details, ranked_sample, worst_runs
 from qualify.sim.signals import FLIGHT_NAMES, SIGNAL_NAMES
+from tests.campaign_files import kept_campaign
 
-CAMPAIGN = """\
-campaign: {{name: kept}}
-seed: 3
-simulation: {{duration_s: 0.4}}
-logging: {{rate_Hz: 200}}
-keep: {keep}
-actuator: coupled
-profiles: {{sine: {{type: sine, amplitude_deg: 4, frequency_Hz: 2}}}}
-loads: {{spring: {{type: proportional, gradient_Nm_per_deg: 8}}}}
-controllers: {{afsmc: {{type: afsmc}}}}
-criteria:
-  - {{id: TT-2, metric: torque_max_Nm, limit: 0.3 Nm, window: {{start_s: 0.1}}}}
-  - {{id: PT-2, metric: position_max_deg, limit: 1 deg, window: {{start_s: 0.1}}}}
-monte_carlo:
-  runs: 16
-  dispersions:
-    rig.shaft.stiffness_Nm_per_rad: {{distribution: normal, sigma_pct: 20}}
-"""
+
+def campaign_text(keep: str, start_s: float = 0.1) -> str:
+    """The 16-run campaign `kept` under ``keep`` (also test_judge_keeps.py's)."""
+    return kept_campaign("kept", keep, "PT-2", "position_max_deg", "1 deg", start_s)
+
+
 POLICY = "{all_up_to: 0, worst: 2, sample: 2, envelope_sample_runs: 6, envelope_rate_Hz: 50}"
 DETAIL_FILES = ("signals.parquet", "controller.parquet", "recording.rrd", "index.html")
 
@@ -125,7 +114,7 @@ def test_a_small_campaign_keeps_every_run() -> None:
 
 def _run(tmp_path: Path, name: str, keep: str, jobs: int) -> Path:
     campaign = tmp_path / f"{name}.yaml"
-    campaign.write_text(CAMPAIGN.format(keep=keep))
+    campaign.write_text(campaign_text(keep))
     main(["run", str(campaign), "--out", str(tmp_path / name), "--jobs", str(jobs)])
     return tmp_path / name / "kept"
 
@@ -218,7 +207,7 @@ def test_resume_restores_the_kept_set_and_the_detail(folders, tmp_path: Path) ->
     record["files"] = {k: v for k, v in record["files"].items() if k not in DETAIL_FILES}
     (demoted / "result.json").write_text(json.dumps(record))
     campaign = tmp_path / "kept.yaml"
-    campaign.write_text(CAMPAIGN.format(keep=POLICY))
+    campaign.write_text(campaign_text(POLICY))
     main(["run", str(campaign), "--out", str(tmp_path), "--jobs", "2", "--resume"])
     again = json.loads((folder / "results.json").read_text())
     assert again["kept"]["runs"] == document["kept"]["runs"]
@@ -233,16 +222,13 @@ def test_judge_on_runs_without_signals_says_so_and_judges_as_a_full_campaign(
 ) -> None:
     """A new window needs signals the unkept runs did not keep: judge simulates them again
     (and says so); its verdicts are those of the same judgement of a campaign keeping all."""
-    edited = CAMPAIGN.replace(
-        "window: {{start_s: 0.1}}}}\n  - {{id: PT-2", "window: {{start_s: 0.2}}}}\n  - {{id: PT-2"
-    )
     results = {}
     for name in ("policy", "everything"):
         folder = tmp_path / name / "kept"
         shutil.copytree(folders[name], folder)
         keep = POLICY if name == "policy" else "{all_up_to: 100}"
         campaign = tmp_path / f"{name}.yaml"
-        campaign.write_text(edited.format(keep=keep))
+        campaign.write_text(campaign_text(keep, start_s=0.2))  # a new window for TT-2
         capsys.readouterr()
         main(["judge", str(folder), "--campaign", str(campaign), "--jobs", "2"])
         results[name] = (capsys.readouterr().out, _numbers(folder))

@@ -24,6 +24,7 @@ from qualify.sim import Scenario, SimOptions, simulate
 from qualify.sim.signals import SIGNAL_NAMES, TRACKING_SIGNALS
 from qualify.sinks import envelopes
 from qualify.studies.case_study import case_study_scenario
+from tests.campaign_files import kept_campaign
 
 CASE = dataclasses.replace(case_study_scenario(), duration_s=2.0)  # the manoeuvre from 0.8 s
 SINE = SineProfile(amplitude_deg=3.0, frequency_Hz=4.0)
@@ -131,24 +132,7 @@ def test_a_run_records_the_tracking_signals_alone_only_when_nothing_else_is_read
     assert not records_tracking_only(_data("torque_max_Nm", baseline="accepted"), summary)
 
 
-CAMPAIGN = """\
-campaign: {{name: lean}}
-seed: 3
-simulation: {{duration_s: 0.4}}
-logging: {{rate_Hz: 200}}
-keep: {{all_up_to: 0, worst: 2, sample: 2}}
-actuator: coupled
-profiles: {{sine: {{type: sine, amplitude_deg: 4, frequency_Hz: 2}}}}
-loads: {{spring: {{type: proportional, gradient_Nm_per_deg: 8}}}}
-controllers: {{afsmc: {{type: afsmc}}}}
-criteria:
-  - {{id: TT-2, metric: torque_max_Nm, limit: 0.3 Nm, window: {{start_s: 0.1}}}}
-  - {{id: X-1, metric: {extra}, limit: {limit}, window: {{start_s: 0.1}}}}
-monte_carlo:
-  runs: 16
-  dispersions:
-    rig.shaft.stiffness_Nm_per_rad: {{distribution: normal, sigma_pct: 20}}
-"""
+LEAN_POLICY = "{all_up_to: 0, worst: 2, sample: 2}"
 
 
 def _campaign(
@@ -166,7 +150,7 @@ def _campaign(
 
     monkeypatch.setattr(worker, "simulate", spy)
     path = tmp_path / "lean.yaml"
-    path.write_text(CAMPAIGN.format(extra=extra, limit=limit))
+    path.write_text(kept_campaign("lean", LEAN_POLICY, "X-1", extra, limit))
     main(["run", str(path), "--out", str(tmp_path / "out"), "--jobs", "1", "--no-rerun"])
     return json.loads((tmp_path / "out" / "lean" / "results.json").read_text()), calls
 
@@ -314,9 +298,8 @@ def test_judge_of_stored_signals_keeps_a_criterion_that_cannot_be_computed_an_er
 
     metric = Metric("never_deg", "deg", "max", "never computable", never, ("time_s",))
     monkeypatch.setitem(METRICS, metric.name, metric)
-    text = CAMPAIGN.format(extra="never_deg", limit="1 deg")
     path = tmp_path / "lean.yaml"
-    path.write_text(text.replace("keep: {all_up_to: 0, worst: 2, sample: 2}", "keep: {}"))
+    path.write_text(kept_campaign("lean", "{}", "X-1", "never_deg", "1 deg"))
     argv = ["run", str(path), "--out", str(tmp_path / "out"), "--jobs", "1", "--no-rerun"]
     main(argv)
     folder = tmp_path / "out" / "lean"
